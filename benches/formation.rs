@@ -1,0 +1,230 @@
+//! Benchmark of the formation phase dynamics (thesis ch. 4, eq. 4.4).
+//!
+//! 1. criterion: one RK4 step on diamond graphs (section 4.2.1) of
+//!    n = 14 (Fig. 4.3), ~10^4 and ~10^6 fish, serial and rayon-parallel;
+//!    criterion's elements/s is oscillator-steps per second;
+//! 2. a summary table of oscillator-steps per second measured in this run,
+//!    beside the vectorised NumPy/SciPy sparse RK4 of
+//!    `benches/formation_numpy.py` on the same graph (checked to agree with
+//!    the Rust integration to 1e-9 after 20 steps), and the ratio at
+//!    n ~ 10^4 (target: >= 10).
+//!
+//! The interpreter is `$SHOAL_PYTHON`, else `.venv/bin/python`, else
+//! `python3`, whichever imports numpy and scipy; without one the table says
+//! so. `SHOAL_BENCH_QUICK=1` skips the n ~ 10^6 criterion cases.
+//!
+//! Run: `cargo bench --bench formation -- --warm-up-time 1 --measurement-time 3`.
+
+use std::hint::black_box;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use criterion::{BenchmarkId, Criterion, Throughput};
+use shoal_formation::dynamics::{Parallelism, PhaseModel, Rk4};
+use shoal_formation::formation::Formation;
+use shoal_formation::rng;
+
+/// A diamond of `cols` columns alternating `width` and `width + 1` fish.
+fn diamond(cols: usize, width: usize) -> Formation {
+    let lengths: Vec<usize> = (0..cols).map(|c| width + (c % 2)).collect();
+    Formation::diamond(&lengths).expect("valid diamond")
+}
+
+fn cases() -> Vec<(&'static str, Formation)> {
+    let mut v = vec![
+        (
+            "n14",
+            Formation::diamond(&[2, 3, 4, 3, 2]).expect("Fig. 4.3"),
+        ),
+        ("n1e4", diamond(100, 99)),
+    ];
+    if std::env::var("SHOAL_BENCH_QUICK").is_err() {
+        v.push(("n1e6", diamond(1000, 999)));
+    }
+    v
+}
+
+const DT: f64 = 0.01;
+
+fn model_of(f: &Formation) -> PhaseModel {
+    PhaseModel::new(f.graph(), 4.69, 1.0).expect("valid model")
+}
+
+fn kernel(c: &mut Criterion) {
+    let mut g = c.benchmark_group("formation_rk4");
+    for (name, f) in cases() {
+        let model = model_of(&f);
+        let n = f.len();
+        g.throughput(Throughput::Elements(n as u64));
+        if n > 100_000 {
+            g.sample_size(10);
+        }
+        for (pname, par) in [
+            ("serial", Parallelism::Serial),
+            ("rayon", Parallelism::Rayon),
+        ] {
+            let mut theta = rng::initial_phases(1, 0, n);
+            let mut rk = Rk4::new(n, par);
+            g.bench_function(BenchmarkId::new(pname, format!("{name}_{n}")), |b| {
+                b.iter(|| {
+                    rk.step(&model, black_box(&mut theta), DT).expect("step");
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+/// Oscillator-steps per second of `par` on `f`, timed over ~`secs`.
+fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> f64 {
+    let model = model_of(f);
+    let n = f.len();
+    let mut theta = rng::initial_phases(1, 0, n);
+    let mut rk = Rk4::new(n, par);
+    for _ in 0..10 {
+        rk.step(&model, &mut theta, DT).expect("step");
+    }
+    let batch = (1_000_000 / n).max(1);
+    let t0 = Instant::now();
+    let mut steps = 0usize;
+    while t0.elapsed() < Duration::from_secs_f64(secs) {
+        for _ in 0..batch {
+            rk.step(&model, &mut theta, DT).expect("step");
+        }
+        steps += batch;
+    }
+    black_box(&theta);
+    (n * steps) as f64 / t0.elapsed().as_secs_f64()
+}
+
+fn python_with_numpy() -> Option<String> {
+    let mut candidates = Vec::new();
+    if let Ok(p) = std::env::var("SHOAL_PYTHON") {
+        candidates.push(p);
+    }
+    let venv = Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    candidates.push(venv.to_string_lossy().into_owned());
+    candidates.push("python3".to_string());
+    candidates.into_iter().find(|p| {
+        Command::new(p)
+            .args(["-c", "import numpy, scipy.sparse"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    })
+}
+
+fn write(path: PathBuf, bytes: impl IntoIterator<Item = u8>) {
+    std::fs::write(path, bytes.into_iter().collect::<Vec<u8>>()).expect("write bench file");
+}
+
+/// Runs the NumPy implementation on `f`: (osc-steps/s, max |difference|
+/// from the Rust RK4 after 20 steps).
+fn numpy_rate(py: &str, f: &Formation, secs: f64) -> Result<(f64, f64), String> {
+    let dir = std::env::temp_dir().join(format!("shoal-formation-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    let g = f.graph();
+    let (off, nb) = g.csr();
+    let n = f.len();
+    let th0 = rng::initial_phases(1, 0, n);
+    write(
+        dir.join("offsets.u32"),
+        off.iter().flat_map(|x| x.to_le_bytes()),
+    );
+    write(
+        dir.join("neighbours.u32"),
+        nb.iter().flat_map(|x| x.to_le_bytes()),
+    );
+    write(
+        dir.join("theta0.f64"),
+        th0.iter().flat_map(|x| x.to_le_bytes()),
+    );
+    write(
+        dir.join("params.f64"),
+        [4.69f64, 1.0, DT].iter().flat_map(|x| x.to_le_bytes()),
+    );
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/formation_numpy.py");
+    let out = Command::new(py)
+        .arg(&script)
+        .arg(&dir)
+        .arg("20")
+        .arg(secs.to_string())
+        .output()
+        .map_err(|e| e.to_string())?;
+    if !out.status.success() {
+        return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+    }
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rate: f64 = text
+        .lines()
+        .find_map(|l| l.strip_prefix("osc_steps_per_s="))
+        .and_then(|v| v.trim().parse().ok())
+        .ok_or_else(|| format!("unexpected output: {text}"))?;
+    let bytes = std::fs::read(dir.join("numpy_final.f64")).map_err(|e| e.to_string())?;
+    let np_final: Vec<f64> = bytes
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+        .collect();
+    let model = model_of(f);
+    let mut theta = th0;
+    let mut rk = Rk4::new(n, Parallelism::Serial);
+    for _ in 0..20 {
+        rk.step(&model, &mut theta, DT).expect("step");
+    }
+    let diff = theta
+        .iter()
+        .zip(&np_final)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok((rate, diff))
+}
+
+fn summary() {
+    println!();
+    println!(
+        "== formation: oscillator-steps per second (RK4, dt = {DT}, diamond graphs, this run)"
+    );
+    println!(
+        "   threads available: {}",
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    );
+    let py = python_with_numpy();
+    let secs = 1.5;
+    for (name, f) in cases() {
+        let n = f.len();
+        let s = rust_rate(&f, Parallelism::Serial, secs);
+        let p = rust_rate(&f, Parallelism::Rayon, secs);
+        let np = match (&py, n <= 20_000) {
+            (Some(py), true) => match numpy_rate(py, &f, secs) {
+                Ok((r, diff)) => {
+                    assert!(diff < 1e-9, "numpy and Rust RK4 disagree by {diff}");
+                    Some(r)
+                }
+                Err(e) => {
+                    println!("   numpy run failed: {e}");
+                    None
+                }
+            },
+            _ => None,
+        };
+        match np {
+            Some(r) => println!(
+                "   {name:>5} n = {n:>8}: serial {s:.3e}  rayon {p:.3e}  numpy {r:.3e}  ratio serial {:.1}x  rayon {:.1}x",
+                s / r,
+                p / r
+            ),
+            None => println!("   {name:>5} n = {n:>8}: serial {s:.3e}  rayon {p:.3e}"),
+        }
+    }
+    if py.is_none() {
+        println!("   numpy/scipy not found (set SHOAL_PYTHON): the numpy ratio was not measured");
+    }
+}
+
+fn main() {
+    let mut c = Criterion::default().configure_from_args();
+    kernel(&mut c);
+    c.final_summary();
+    summary();
+}

@@ -1,0 +1,308 @@
+//! Adaptive particle swarm optimization (section 3.2, eqs. 3.14-3.15), for
+//! tuning gaits against any fitness: a simulator today, a real robot
+//! tomorrow (std only).
+//!
+//! Each particle's fitness is the mean of `repeats` calls of the closure (5
+//! in the thesis), so noisy measurements are averaged; the closure may
+//! fail, and its error is returned unchanged ([`ApsoError::Fitness`]).
+//!
+//! Details the thesis leaves open, decided here (see `docs/cpg.md`):
+//! * iteration 0 evaluates the initial swarm (uniform in the bounds,
+//!   velocities uniform in +-`velocity_limit` x width); iterations
+//!   n = 1..=M then move every particle with w = w0 - w0 n / M (eq. 3.15,
+//!   w0 = 0.9, so w goes 0.825 .. 0) and re-evaluate: (M + 1) x particles x
+//!   repeats calls in all (650 for the thesis's settings);
+//! * velocities are clamped to +-`velocity_limit` x (hi - lo) per dimension
+//!   and positions to the bounds (a particle hitting a bound stops there in
+//!   that dimension);
+//! * updates are synchronous: the global best is refreshed after every
+//!   particle of an iteration has been evaluated.
+
+use std::format;
+use std::vec::Vec;
+
+use rand::{RngExt, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+
+use crate::error::CpgError;
+
+/// Whether the fitness is maximized (a swimming speed) or minimized (a cost).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Goal {
+    /// Larger is better (the thesis: forward speed).
+    #[default]
+    Maximize,
+    /// Smaller is better.
+    Minimize,
+}
+
+/// The settings of one APSO run (defaults: the thesis's values).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Apso {
+    /// Bounds (lo, hi) per dimension, lo < hi ("the spectrum of a particle").
+    pub bounds: Vec<(f64, f64)>,
+    /// Swarm size (thesis: 10).
+    pub particles: usize,
+    /// Maximum iteration M of eq. (3.15) (thesis: 12).
+    pub iterations: usize,
+    /// Cognitive coefficient c1 (thesis: 1.8).
+    pub c1: f64,
+    /// Social coefficient c2 (thesis: 2).
+    pub c2: f64,
+    /// Initial inertia w0 of eq. (3.15) (thesis: 0.9).
+    pub w0: f64,
+    /// Measurements averaged per fitness (thesis: 5).
+    pub repeats: usize,
+    /// Velocity bound as a fraction of each dimension's width (default 1).
+    pub velocity_limit: f64,
+    /// Maximize or minimize.
+    pub goal: Goal,
+    /// Seed of the random stream (Xoshiro256++, seeded by SplitMix64).
+    pub seed: u64,
+}
+
+/// Fitness statistics of one iteration (Fig. 3.2a).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IterationRecord {
+    /// Iteration n (0 = initial swarm).
+    pub iteration: usize,
+    /// Inertia weight used to move the swarm into this iteration (0 for n = 0).
+    pub inertia: f64,
+    /// Best fitness found so far (global best).
+    pub best: f64,
+    /// Mean fitness of the swarm's current positions.
+    pub mean: f64,
+}
+
+/// The outcome of [`Apso::run`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ApsoResult {
+    /// Best position found.
+    pub best_position: Vec<f64>,
+    /// Its (averaged) fitness.
+    pub best_fitness: f64,
+    /// Iteration at which it was found.
+    pub best_iteration: usize,
+    /// One record per iteration, 0..=M.
+    pub history: Vec<IterationRecord>,
+    /// Number of fitness calls made.
+    pub evaluations: usize,
+}
+
+/// Errors of an APSO run: bad settings, a failing or non-finite fitness.
+#[derive(Debug, thiserror::Error)]
+pub enum ApsoError<E> {
+    /// The settings are invalid.
+    #[error(transparent)]
+    Settings(#[from] CpgError),
+    /// The fitness closure returned an error (propagated unchanged).
+    #[error("fitness failed: {0}")]
+    Fitness(E),
+    /// The fitness returned NaN or an infinity.
+    #[error("fitness returned a non-finite value {value} at {position:?}")]
+    NonFinite {
+        /// Where.
+        position: Vec<f64>,
+        /// What.
+        value: f64,
+    },
+}
+
+/// SplitMix64 step (the seeding generator of every random stream).
+pub fn splitmix64(state: &mut u64) -> u64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The random stream of unit of work (`point`, `run`) under master `seed`.
+pub fn stream(seed: u64, point: u64, run: u64) -> Xoshiro256PlusPlus {
+    let mut s = seed;
+    let a = splitmix64(&mut s);
+    let mut s = a ^ point;
+    let b = splitmix64(&mut s);
+    let mut s = b ^ run;
+    let mut bytes = [0u8; 32];
+    for chunk in bytes.chunks_exact_mut(8) {
+        chunk.copy_from_slice(&splitmix64(&mut s).to_le_bytes());
+    }
+    Xoshiro256PlusPlus::from_seed(bytes)
+}
+
+impl Apso {
+    /// The thesis's settings (10 particles, M = 12, c1 = 1.8, c2 = 2,
+    /// w0 = 0.9, 5 repeats, maximize) over `bounds`, seed 0.
+    pub fn new(bounds: Vec<(f64, f64)>) -> Self {
+        Self {
+            bounds,
+            particles: 10,
+            iterations: 12,
+            c1: 1.8,
+            c2: 2.0,
+            w0: 0.9,
+            repeats: 5,
+            velocity_limit: 1.0,
+            goal: Goal::Maximize,
+            seed: 0,
+        }
+    }
+
+    /// The inertia weight of eq. (3.15) at iteration n: w0 - w0 n / M.
+    pub fn inertia(&self, n: usize) -> f64 {
+        self.w0 - self.w0 * n as f64 / self.iterations as f64
+    }
+
+    /// Checks the settings.
+    pub fn validate(&self) -> Result<(), CpgError> {
+        let bad = |m: std::string::String| Err(CpgError::Apso(m));
+        if self.bounds.is_empty() {
+            return bad("at least one dimension is needed".into());
+        }
+        for (k, &(lo, hi)) in self.bounds.iter().enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+                return bad(format!(
+                    "bounds of dimension {k} must be finite with lo < hi (got ({lo}, {hi}))"
+                ));
+            }
+        }
+        if self.particles == 0 || self.iterations == 0 || self.repeats == 0 {
+            return bad("particles, iterations and repeats must be at least 1".into());
+        }
+        for (name, v) in [
+            ("c1", self.c1),
+            ("c2", self.c2),
+            ("w0", self.w0),
+            ("velocity_limit", self.velocity_limit),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return bad(format!("{name} must be finite and non-negative (got {v})"));
+            }
+        }
+        if self.velocity_limit == 0.0 {
+            return bad("velocity_limit must be positive".into());
+        }
+        Ok(())
+    }
+
+    fn better(&self, a: f64, b: f64) -> bool {
+        match self.goal {
+            Goal::Maximize => a > b,
+            Goal::Minimize => a < b,
+        }
+    }
+
+    /// Runs the optimization with `fitness` (called `repeats` times per
+    /// particle and iteration; each result must be finite).
+    pub fn run<E, F>(&self, mut fitness: F) -> Result<ApsoResult, ApsoError<E>>
+    where
+        F: FnMut(&[f64]) -> Result<f64, E>,
+    {
+        self.validate()?;
+        let d = self.bounds.len();
+        let p = self.particles;
+        let mut rng = stream(self.seed, 0, 0);
+        let mut evaluations = 0usize;
+        let mut eval = |x: &[f64], evaluations: &mut usize| -> Result<f64, ApsoError<E>> {
+            let mut sum = 0.0;
+            for _ in 0..self.repeats {
+                let v = fitness(x).map_err(ApsoError::Fitness)?;
+                *evaluations += 1;
+                if !v.is_finite() {
+                    return Err(ApsoError::NonFinite {
+                        position: x.to_vec(),
+                        value: v,
+                    });
+                }
+                sum += v;
+            }
+            Ok(sum / self.repeats as f64)
+        };
+        let vmax: Vec<f64> = self
+            .bounds
+            .iter()
+            .map(|(lo, hi)| self.velocity_limit * (hi - lo))
+            .collect();
+        let mut x = std::vec![0.0; p * d];
+        let mut v = std::vec![0.0; p * d];
+        for i in 0..p {
+            for j in 0..d {
+                let (lo, hi) = self.bounds[j];
+                x[i * d + j] = lo + (hi - lo) * rng.random::<f64>();
+                v[i * d + j] = vmax[j] * (2.0 * rng.random::<f64>() - 1.0);
+            }
+        }
+        let mut fx = std::vec![0.0; p];
+        for i in 0..p {
+            fx[i] = eval(&x[i * d..(i + 1) * d], &mut evaluations)?;
+        }
+        let mut pbest = x.clone();
+        let mut pbest_f = fx.clone();
+        let mut g = 0;
+        for i in 1..p {
+            if self.better(pbest_f[i], pbest_f[g]) {
+                g = i;
+            }
+        }
+        let mut gbest = pbest[g * d..(g + 1) * d].to_vec();
+        let mut gbest_f = pbest_f[g];
+        let mut best_iteration = 0;
+        let mean = |f: &[f64]| f.iter().sum::<f64>() / f.len() as f64;
+        let mut history = std::vec![IterationRecord {
+            iteration: 0,
+            inertia: 0.0,
+            best: gbest_f,
+            mean: mean(&fx),
+        }];
+        for n in 1..=self.iterations {
+            let w = self.inertia(n);
+            for i in 0..p {
+                for j in 0..d {
+                    let k = i * d + j;
+                    let r1 = rng.random::<f64>();
+                    let r2 = rng.random::<f64>();
+                    let mut vel = w * v[k]
+                        + self.c1 * r1 * (pbest[k] - x[k])
+                        + self.c2 * r2 * (gbest[j] - x[k]);
+                    vel = vel.clamp(-vmax[j], vmax[j]);
+                    let (lo, hi) = self.bounds[j];
+                    let mut pos = x[k] + vel;
+                    if pos < lo || pos > hi {
+                        pos = pos.clamp(lo, hi);
+                        vel = 0.0;
+                    }
+                    x[k] = pos;
+                    v[k] = vel;
+                }
+            }
+            for i in 0..p {
+                fx[i] = eval(&x[i * d..(i + 1) * d], &mut evaluations)?;
+                if self.better(fx[i], pbest_f[i]) {
+                    pbest_f[i] = fx[i];
+                    pbest[i * d..(i + 1) * d].copy_from_slice(&x[i * d..(i + 1) * d]);
+                }
+            }
+            for i in 0..p {
+                if self.better(pbest_f[i], gbest_f) {
+                    gbest_f = pbest_f[i];
+                    gbest.copy_from_slice(&pbest[i * d..(i + 1) * d]);
+                    best_iteration = n;
+                }
+            }
+            history.push(IterationRecord {
+                iteration: n,
+                inertia: w,
+                best: gbest_f,
+                mean: mean(&fx),
+            });
+        }
+        Ok(ApsoResult {
+            best_position: gbest,
+            best_fitness: gbest_f,
+            best_iteration,
+            history,
+            evaluations,
+        })
+    }
+}

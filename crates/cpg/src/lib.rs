@@ -1,0 +1,43 @@
+//! shoal-cpg: the locomotion controller of one robotic fish (thesis ch. 3).
+//!
+//! * [`LinearCpg`]: the partially linearized CPG of eqs. (3.5)-(3.8) with
+//!   the stable coupling sign of eq. (3.3), the exact discretization (default)
+//!   and RK4; structural parameters follow the frequency (eqs. 3.11-3.13).
+//! * [`IjspeertCpg`]: Ijspeert's CPG (eqs. 3.16-3.19), RK4, behind the same
+//!   [`Cpg`] trait.
+//! * [`TransitionLayer`] / [`SpeedTable`]: section 3.1.4, (nu, X) -> inputs.
+//! * [`ServoMap`]: joint angles to R/C pulse widths with saturation.
+//! * with `std`: [`dynamic`] (runtime joint count, schedules, `simulate`),
+//!   [`apso`] (section 3.2) and speed-table files.
+//!
+//! Everything is generic over `f32`/`f64` ([`Real`]) and over the joint
+//! count `N` (const generic); stepping never allocates. Without the `std`
+//! feature the crate is `#![no_std]` with math from `libm`.
+#![cfg_attr(not(feature = "std"), no_std)]
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+mod command;
+mod error;
+mod ijspeert;
+mod linear;
+pub mod real;
+pub mod servo;
+pub mod transition;
+
+#[cfg(feature = "std")]
+pub mod apso;
+#[cfg(feature = "std")]
+pub mod dynamic;
+#[cfg(feature = "std")]
+mod table_io;
+#[cfg(feature = "std")]
+pub use table_io::SHIPPED_TABLE_TOML;
+
+pub use command::{ALPHA_PER_HZ, Command, Cpg, CpgState, Gains, MU_PER_HZ};
+pub use error::{CpgError, Result};
+pub use ijspeert::{IjspeertCpg, IjspeertParams};
+pub use linear::{Integrator, LinearCpg};
+pub use real::Real;
+pub use servo::{Pulse, ServoMap};
+pub use transition::{Clamp, Provenance, SpeedRow, SpeedTable, TransitionLayer};

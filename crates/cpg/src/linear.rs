@@ -1,0 +1,437 @@
+//! The partially linearized CPG of eqs. (3.5)-(3.8) with its exact
+//! discretization and an RK4 stepper beside it.
+//!
+//! # Exact discretization
+//!
+//! Between input changes every subsystem is linear with constant
+//! coefficients:
+//!
+//! * r_i and x_i (eqs. 3.5-3.6) are critically damped: with z = r - R,
+//!   z(t) = e^{-a t} [(1 + a t) z0 + t z0'] and
+//!   z'(t) = e^{-a t} [-a^2 t z0 + (1 - a t) z0'] (a = alpha or beta).
+//! * the phases (eq. 3.3, stable sign): with e_i = phi_i - psi_i (psi the
+//!   bias pattern) and Omega_i = 2 pi nu + delta_i,
+//!   e_i'' = -mu^2 L e - 2 mu (N-1) (e_i' - Omega_i), L = N I - 1 1^T the
+//!   Laplacian of the complete coupling graph (mu_ij = mu). L has the
+//!   eigenvalue 0 on the mean mode and N on every deviation mode, so the
+//!   N-dimensional second-order system splits exactly into
+//!   - the mean e_bar: e_bar'' = -b (e_bar' - Omega_bar), b = 2 mu (N-1)
+//!     (first order in e_bar', closed form with `exp_m1`), and
+//!   - the deviations d_i = e_i - e_bar, each a damped oscillator
+//!     d'' + b d' + a d = b (Omega_i - Omega_bar), a = mu^2 N, whose 2x2
+//!     propagator is e^{sigma t} [C I + S (A - sigma I)] with sigma = -b/2 and
+//!     C, S from cosh/sinh (N >= 3, overdamped: b^2/4 - a = mu^2 (N^2-3N+1) > 0)
+//!     or cos/sin (N = 2, underdamped).
+//!
+//! The propagator coefficients (a handful of `exp`) are recomputed only when
+//! alpha, beta, mu or dt change; a step is then O(N) multiply-adds plus N
+//! cos for the outputs, no matrix and no heap. A phase-velocity correction
+//! only shifts the forcing (Omega_i), so `step_corrected` costs the same.
+//! The only error is floating-point rounding (a few ulp per step, no
+//! truncation error at any dt; see the tests against RK4 and `docs/cpg.md`).
+
+use crate::Real;
+use crate::command::{Command, Cpg, CpgState, Gains, check_correction, check_dt};
+use crate::error::Result;
+
+/// Which stepper [`LinearCpg::step`] uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// The exact discretization (default).
+    #[default]
+    Exact,
+    /// Classical fourth-order Runge-Kutta, for cross-checks.
+    Rk4,
+}
+
+/// Coefficients of a 2x2 propagator [z, z'] -> [p11 z + p12 z', p21 z + p22 z'].
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Prop2<T> {
+    p11: T,
+    p12: T,
+    p21: T,
+    p22: T,
+}
+
+impl<T: Real> Prop2<T> {
+    /// Critically damped z'' + 2 a z' + a^2 z = 0 over `dt` (eqs. 3.5-3.6).
+    fn critical(a: T, dt: T) -> Self {
+        let e = (-a * dt).exp();
+        let adt = a * dt;
+        Self {
+            p11: e * (T::one() + adt),
+            p12: e * dt,
+            p21: -a * a * dt * e,
+            p22: e * (T::one() - adt),
+        }
+    }
+
+    /// z'' + b z' + a z = 0 over `dt`, with `disc_sign` the exact sign of
+    /// b^2/4 - a and `q = sqrt(|b^2/4 - a|)`.
+    fn damped(a: T, b: T, q: T, disc_sign: i64, dt: T) -> Self {
+        let half_b = b / (T::one() + T::one());
+        let sigma = -half_b;
+        let (c, s) = if disc_sign > 0 {
+            // C = e^{sigma t} cosh(q t), S = e^{sigma t} sinh(q t) / q, written
+            // with exp_m1 so that small q t loses no precision.
+            let e2 = ((sigma - q) * dt).exp();
+            let d = (T::of(2.0) * q * dt).exp_m1();
+            (
+                e2 * (T::of(2.0) + d) / T::of(2.0),
+                e2 * d / (T::of(2.0) * q),
+            )
+        } else if disc_sign < 0 {
+            let e = (sigma * dt).exp();
+            let (sn, cs) = (q * dt).sin_cos();
+            (e * cs, e * sn / q)
+        } else {
+            let e = (sigma * dt).exp();
+            (e, e * dt)
+        };
+        Self {
+            p11: c + s * half_b,
+            p12: s,
+            p21: -a * s,
+            p22: c - s * half_b,
+        }
+    }
+
+    #[inline(always)]
+    fn apply(&self, z: T, dz: T) -> (T, T) {
+        (self.p11 * z + self.p12 * dz, self.p21 * z + self.p22 * dz)
+    }
+}
+
+/// Everything the exact step needs, valid for one (alpha, beta, mu, dt).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ExactCoefficients<T> {
+    dt: T,
+    alpha: T,
+    beta: T,
+    mu: T,
+    r: Prop2<T>,
+    x: Prop2<T>,
+    dev: Prop2<T>,
+    /// b / a: steady deviation per unit of (Omega_i - Omega_bar).
+    dev_gain: T,
+    /// e^{-b dt} for the mean phase velocity.
+    mean_decay: T,
+    /// (1 - e^{-b dt}) / b for the mean phase.
+    mean_gain: T,
+}
+
+impl<T: Real> ExactCoefficients<T> {
+    fn new<const N: usize>(alpha: T, beta: T, mu: T, dt: T) -> Self {
+        let n = T::of(N as f64);
+        let a = mu * mu * n;
+        let b = T::of(2.0) * mu * T::of((N - 1) as f64);
+        let nn = N as i64;
+        let k = nn * nn - 3 * nn + 1; // (b^2/4 - a) / mu^2, exact
+        let q = mu * T::of(k.unsigned_abs() as f64).sqrt();
+        Self {
+            dt,
+            alpha,
+            beta,
+            mu,
+            r: Prop2::critical(alpha, dt),
+            x: Prop2::critical(beta, dt),
+            dev: Prop2::damped(a, b, q, k.signum(), dt),
+            dev_gain: b / a,
+            mean_decay: (-b * dt).exp(),
+            mean_gain: -(-b * dt).exp_m1() / b,
+        }
+    }
+}
+
+/// The linear CPG of eqs. (3.5)-(3.8) for N >= 2 joints, with the stable
+/// coupling sign of eq. (3.3) (errata 1), structural parameters following
+/// the frequency (eqs. 3.11-3.13) unless overridden.
+///
+/// ```
+/// use shoal_cpg::{Command, Cpg, LinearCpg};
+/// let cmd = Command::<f64, 3>::new(1.0, [0.5; 3], [0.0; 3], &[-0.7, -1.6])?;
+/// let mut cpg = LinearCpg::new(cmd)?;
+/// for _ in 0..20_000 {
+///     cpg.step(1e-3)?;
+/// }
+/// let s = cpg.state();
+/// assert!((s.phi[1] - s.phi[0] + 0.7).abs() < 1e-9); // varphi_12 reached
+/// assert!((s.dphi[0] - std::f64::consts::TAU).abs() < 1e-9); // 2 pi nu
+/// # Ok::<(), shoal_cpg::CpgError>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct LinearCpg<T, const N: usize> {
+    command: Command<T, N>,
+    gains: Gains<T>,
+    alpha: T,
+    beta: T,
+    mu: T,
+    state: CpgState<T, N>,
+    time: T,
+    integrator: Integrator,
+    /// Coefficients of the exact step for the last (alpha, beta, mu, dt);
+    /// `dt` is NaN until the first step, so it never matches.
+    cache: ExactCoefficients<T>,
+}
+
+impl<T: Real, const N: usize> LinearCpg<T, N> {
+    /// A CPG in the zero state with the thesis's gains (eqs. 3.11-3.13).
+    pub fn new(command: Command<T, N>) -> Result<Self> {
+        Self::with_gains(command, Gains::thesis())
+    }
+
+    /// A CPG in the zero state with the given structural parameters.
+    pub fn with_gains(command: Command<T, N>, gains: Gains<T>) -> Result<Self> {
+        if N < 2 {
+            return Err(crate::CpgError::TooFewJoints(N));
+        }
+        let (alpha, beta, mu) = gains.resolve(command.freq())?;
+        Ok(Self {
+            command,
+            gains,
+            alpha,
+            beta,
+            mu,
+            state: CpgState::zero(),
+            time: T::zero(),
+            integrator: Integrator::Exact,
+            cache: ExactCoefficients {
+                dt: T::nan(),
+                ..ExactCoefficients::new::<N>(alpha, beta, mu, T::one())
+            },
+        })
+    }
+
+    /// Chooses the stepper used by [`Cpg::step`] (default: exact).
+    pub fn with_integrator(mut self, integrator: Integrator) -> Self {
+        self.integrator = integrator;
+        self
+    }
+
+    /// The stepper used by [`Cpg::step`].
+    pub fn integrator(&self) -> Integrator {
+        self.integrator
+    }
+
+    /// Sets the stepper used by [`Cpg::step`].
+    pub fn set_integrator(&mut self, integrator: Integrator) {
+        self.integrator = integrator;
+    }
+
+    /// The structural parameters in force, (alpha, beta, mu) in 1/s.
+    pub fn structure(&self) -> (T, T, T) {
+        (self.alpha, self.beta, self.mu)
+    }
+
+    /// The gain settings (which parameters follow the frequency).
+    pub fn gains(&self) -> &Gains<T> {
+        &self.gains
+    }
+
+    /// Replaces the gain settings (validated against the current frequency).
+    pub fn set_gains(&mut self, gains: Gains<T>) -> Result<()> {
+        let (a, b, m) = gains.resolve(self.command.freq())?;
+        self.gains = gains;
+        self.alpha = a;
+        self.beta = b;
+        self.mu = m;
+        Ok(())
+    }
+
+    /// Wraps all phases by the same multiple of 2 pi (see
+    /// [`CpgState::wrap_phases`]); outputs and dynamics are unchanged.
+    pub fn wrap_phases(&mut self) {
+        self.state.wrap_phases();
+    }
+
+    /// One exact step (see the module documentation), with the
+    /// phase-velocity correction held constant over the step.
+    pub fn step_exact(&mut self, dt: T, correction: &[T; N]) -> Result<()> {
+        let dt = check_dt(dt)?;
+        check_correction(correction)?;
+        let c = &self.cache;
+        if !(c.dt == dt && c.alpha == self.alpha && c.beta == self.beta && c.mu == self.mu) {
+            self.cache = ExactCoefficients::new::<N>(self.alpha, self.beta, self.mu, dt);
+        }
+        let c = &self.cache;
+        let s = &mut self.state;
+        let cmd = &self.command;
+        for i in 0..N {
+            let (z, dz) = c.r.apply(s.r[i] - cmd.amplitudes()[i], s.dr[i]);
+            s.r[i] = cmd.amplitudes()[i] + z;
+            s.dr[i] = dz;
+            let (z, dz) = c.x.apply(s.x[i] - cmd.offsets()[i], s.dx[i]);
+            s.x[i] = cmd.offsets()[i] + z;
+            s.dx[i] = dz;
+        }
+        let inv_n = T::one() / T::of(N as f64);
+        let omega = cmd.omega();
+        let psi = cmd.pattern();
+        let (mut e_sum, mut v_sum, mut w_sum) = (T::zero(), T::zero(), T::zero());
+        for i in 0..N {
+            e_sum = e_sum + (s.phi[i] - psi[i]);
+            v_sum = v_sum + s.dphi[i];
+            w_sum = w_sum + correction[i];
+        }
+        let e_bar = e_sum * inv_n;
+        let v_bar = v_sum * inv_n;
+        let w_bar = w_sum * inv_n;
+        let omega_bar = omega + w_bar;
+        let e_bar_new = e_bar + omega_bar * dt + (v_bar - omega_bar) * c.mean_gain;
+        let v_bar_new = omega_bar + (v_bar - omega_bar) * c.mean_decay;
+        for i in 0..N {
+            let d = s.phi[i] - psi[i] - e_bar;
+            let dd = s.dphi[i] - v_bar;
+            let d_star = c.dev_gain * (correction[i] - w_bar);
+            let (z, dz) = c.dev.apply(d - d_star, dd);
+            s.phi[i] = psi[i] + e_bar_new + d_star + z;
+            s.dphi[i] = v_bar_new + dz;
+        }
+        self.time = self.time + dt;
+        Ok(())
+    }
+
+    /// The right-hand side of eqs. (3.5)-(3.7) (stable sign), used by RK4.
+    fn derivative(&self, s: &CpgState<T, N>, correction: &[T; N]) -> CpgState<T, N> {
+        let cmd = &self.command;
+        let (al, be, mu) = (self.alpha, self.beta, self.mu);
+        let two = T::of(2.0);
+        let psi = cmd.pattern();
+        let n = T::of(N as f64);
+        let b = two * mu * T::of((N - 1) as f64);
+        let e_sum = s
+            .phi
+            .iter()
+            .zip(psi)
+            .fold(T::zero(), |acc, (&p, &q)| acc + (p - q));
+        let mut d = CpgState::zero();
+        for i in 0..N {
+            d.r[i] = s.dr[i];
+            d.dr[i] = -al * al * (s.r[i] - cmd.amplitudes()[i]) - two * al * s.dr[i];
+            d.x[i] = s.dx[i];
+            d.dx[i] = -be * be * (s.x[i] - cmd.offsets()[i]) - two * be * s.dx[i];
+            d.phi[i] = s.dphi[i];
+            // sum_{j != i} (phi_j - phi_i - (psi_j - psi_i)) = sum_j e_j - N e_i
+            let e_i = s.phi[i] - psi[i];
+            d.dphi[i] = mu * mu * (e_sum - n * e_i) - b * (s.dphi[i] - cmd.omega() - correction[i]);
+        }
+        d
+    }
+
+    /// One classical RK4 step of eqs. (3.5)-(3.7).
+    pub fn step_rk4(&mut self, dt: T, correction: &[T; N]) -> Result<()> {
+        let dt = check_dt(dt)?;
+        check_correction(correction)?;
+        let s0 = self.state;
+        let half = dt / T::of(2.0);
+        let k1 = self.derivative(&s0, correction);
+        let k2 = self.derivative(&axpy(&s0, half, &k1), correction);
+        let k3 = self.derivative(&axpy(&s0, half, &k2), correction);
+        let k4 = self.derivative(&axpy(&s0, dt, &k3), correction);
+        self.state = rk4_combine(&s0, dt, &k1, &k2, &k3, &k4);
+        self.time = self.time + dt;
+        Ok(())
+    }
+}
+
+/// s + h k, component-wise.
+pub(crate) fn axpy<T: Real, const N: usize>(
+    s: &CpgState<T, N>,
+    h: T,
+    k: &CpgState<T, N>,
+) -> CpgState<T, N> {
+    let mut o = *s;
+    for i in 0..N {
+        o.r[i] = s.r[i] + h * k.r[i];
+        o.dr[i] = s.dr[i] + h * k.dr[i];
+        o.x[i] = s.x[i] + h * k.x[i];
+        o.dx[i] = s.dx[i] + h * k.dx[i];
+        o.phi[i] = s.phi[i] + h * k.phi[i];
+        o.dphi[i] = s.dphi[i] + h * k.dphi[i];
+    }
+    o
+}
+
+/// s + dt/6 (k1 + 2 k2 + 2 k3 + k4), component-wise.
+pub(crate) fn rk4_combine<T: Real, const N: usize>(
+    s: &CpgState<T, N>,
+    dt: T,
+    k1: &CpgState<T, N>,
+    k2: &CpgState<T, N>,
+    k3: &CpgState<T, N>,
+    k4: &CpgState<T, N>,
+) -> CpgState<T, N> {
+    let two = T::of(2.0);
+    let h = dt / T::of(6.0);
+    let f = |a: T, b: T, c: T, d: T| a + two * b + two * c + d;
+    let mut o = *s;
+    for i in 0..N {
+        o.r[i] = s.r[i] + h * f(k1.r[i], k2.r[i], k3.r[i], k4.r[i]);
+        o.dr[i] = s.dr[i] + h * f(k1.dr[i], k2.dr[i], k3.dr[i], k4.dr[i]);
+        o.x[i] = s.x[i] + h * f(k1.x[i], k2.x[i], k3.x[i], k4.x[i]);
+        o.dx[i] = s.dx[i] + h * f(k1.dx[i], k2.dx[i], k3.dx[i], k4.dx[i]);
+        o.phi[i] = s.phi[i] + h * f(k1.phi[i], k2.phi[i], k3.phi[i], k4.phi[i]);
+        o.dphi[i] = s.dphi[i] + h * f(k1.dphi[i], k2.dphi[i], k3.dphi[i], k4.dphi[i]);
+    }
+    o
+}
+
+impl<T: Real, const N: usize> Cpg<T, N> for LinearCpg<T, N> {
+    fn set_command(&mut self, command: Command<T, N>) -> Result<()> {
+        let (a, b, m) = self.gains.resolve(command.freq())?;
+        self.alpha = a;
+        self.beta = b;
+        self.mu = m;
+        self.command = command;
+        Ok(())
+    }
+
+    fn command(&self) -> &Command<T, N> {
+        &self.command
+    }
+
+    fn step_corrected(&mut self, dt: T, correction: &[T; N]) -> Result<()> {
+        match self.integrator {
+            Integrator::Exact => self.step_exact(dt, correction),
+            Integrator::Rk4 => self.step_rk4(dt, correction),
+        }
+    }
+
+    fn state(&self) -> CpgState<T, N> {
+        self.state
+    }
+
+    fn set_state(&mut self, state: CpgState<T, N>) -> Result<()> {
+        state.validate()?;
+        self.state = state;
+        Ok(())
+    }
+
+    fn time(&self) -> T {
+        self.time
+    }
+
+    fn phases(&self) -> [T; N] {
+        self.state.phi
+    }
+
+    fn phase_velocities(&self) -> [T; N] {
+        self.state.dphi
+    }
+
+    fn amplitudes(&self) -> [T; N] {
+        self.state.r
+    }
+
+    fn offsets(&self) -> [T; N] {
+        self.state.x
+    }
+
+    fn theta(&self) -> [T; N] {
+        self.state.theta()
+    }
+
+    fn theta_dot(&self) -> [T; N] {
+        self.state.theta_dot()
+    }
+}

@@ -1,0 +1,463 @@
+//! The Fermi process with a co-evolving cooperation coefficient k
+//! (section 5.3, eqs. 5.15-5.17).
+//!
+//! Per-agent rules ([`fermi_probability`], [`k_update`]) need no heap and
+//! build without `std`; one run of the process ([`run_once`]) needs `alloc`;
+//! the parallel sweep of Fig. 5.3 ([`fermi_sweep`]) needs `std` (rayon).
+//!
+//! One stage game `g`: pick `P_a != P_b` uniformly; `P_a` plays the stage
+//! game (5.7) against `P_c`, uniform among the other `N - 1` players, and
+//! `P_b` against `P_d`, uniform among the players other than `P_b`; the
+//! payoffs `E_a`, `E_b` use the current `k(g)`; `n_cc(g)` is the number of
+//! mutual-cooperation rounds of both games (exact expectation per pairing,
+//! an integer for deterministic strategies); `P_a` adopts `P_b`'s strategy
+//! with the Fermi probability (5.15); then `k` is updated by (5.16)-(5.17).
+//!
+//! Run length (the thesis does not say, errata item 5): by default a run
+//! lasts until the population is monomorphic (absorbed), with a cap on the
+//! number of stage games. After absorption the strategies never change and
+//! `k` moves by the constant step `1 - eta n_cc / (2m)` every game, so its
+//! limit (k_min, k_max, or its current value if the step is exactly zero)
+//! is taken directly; this is the same as running until k stops changing.
+//! [`RunLength::Fixed`] runs a fixed number of games instead.
+
+#[cfg(feature = "alloc")]
+use alloc::vec;
+#[cfg(feature = "alloc")]
+use alloc::vec::Vec;
+
+use num_traits::Float;
+#[cfg(feature = "alloc")]
+use rand_xoshiro::rand_core::Rng;
+
+use crate::GamesError;
+#[cfg(feature = "alloc")]
+use crate::reactive::StageGame;
+
+/// The imitation probability of eq. (5.15):
+/// `p = 1 / (1 + exp(-beta (E_b - E_a)))`.
+#[inline]
+pub fn fermi_probability(beta: f64, e_a: f64, e_b: f64) -> f64 {
+    1.0 / (1.0 + Float::exp(-beta * (e_b - e_a)))
+}
+
+/// The k update of eqs. (5.16)-(5.17):
+/// `k~ = k + (1 - eta n_cc / (2m))`, clamped to `[k_min, k_max]`.
+#[inline]
+pub fn k_update(k: f64, n_cc: f64, eta: f64, m: u32, k_min: f64, k_max: f64) -> f64 {
+    clamp_k(k + k_step(n_cc, eta, m), k_min, k_max)
+}
+
+/// The increment `1 - eta n_cc / (2m)` of eq. (5.17).
+#[inline]
+pub fn k_step(n_cc: f64, eta: f64, m: u32) -> f64 {
+    1.0 - eta * n_cc / (2.0 * m as f64)
+}
+
+#[inline]
+fn clamp_k(kt: f64, k_min: f64, k_max: f64) -> f64 {
+    if kt > k_max {
+        k_max
+    } else if kt < k_min {
+        k_min
+    } else {
+        kt
+    }
+}
+
+/// SplitMix64's output function (the finaliser of Steele, Lea and Flood).
+#[inline]
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The seed of the random stream of run `run` at sweep point `point`,
+/// derived from the master `seed` by chained SplitMix64, so results do not
+/// depend on thread count or scheduling.
+#[inline]
+pub fn stream_seed(seed: u64, point: u64, run: u64) -> u64 {
+    splitmix64(splitmix64(splitmix64(seed) ^ point) ^ run)
+}
+
+/// How long one run lasts.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RunLength {
+    /// Until the population is monomorphic, at most `max_games` stage games;
+    /// then k is taken to its limit (see the module documentation).
+    UntilAbsorbed {
+        /// Cap on the number of stage games.
+        max_games: u64,
+    },
+    /// Exactly `games` stage games.
+    Fixed {
+        /// Number of stage games.
+        games: u64,
+    },
+}
+
+/// Parameters of the Fermi process (section 5.3.2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FermiParams {
+    /// Population size N (>= 2).
+    pub population: usize,
+    /// Imitation intensity beta (>= 0).
+    pub beta: f64,
+    /// Learning coefficient eta (> 0).
+    pub eta: f64,
+    /// Initial cooperation coefficient k(0).
+    pub k0: f64,
+    /// Lower bound k_min (> 0).
+    pub k_min: f64,
+    /// Upper bound k_max.
+    pub k_max: f64,
+    /// Run length.
+    pub run_length: RunLength,
+}
+
+impl FermiParams {
+    /// The thesis's setting: N = 12, beta = 2, k(0) = 0.5, k in [0.1, 1.5],
+    /// runs until absorption (cap 10^7 games).
+    pub fn thesis(eta: f64) -> Self {
+        FermiParams {
+            population: 12,
+            beta: 2.0,
+            eta,
+            k0: 0.5,
+            k_min: 0.1,
+            k_max: 1.5,
+            run_length: RunLength::UntilAbsorbed {
+                max_games: 10_000_000,
+            },
+        }
+    }
+
+    /// Checks every parameter.
+    pub fn validate(&self) -> Result<(), GamesError> {
+        if self.population < 2 {
+            return Err(GamesError::PopulationTooSmall(self.population));
+        }
+        if self.population > u32::MAX as usize {
+            return Err(GamesError::InvalidParameter {
+                name: "population",
+                reason: "at most 2^32 - 1 players",
+            });
+        }
+        for (name, v) in [
+            ("beta", self.beta),
+            ("eta", self.eta),
+            ("k0", self.k0),
+            ("k_min", self.k_min),
+            ("k_max", self.k_max),
+        ] {
+            if !v.is_finite() {
+                return Err(GamesError::NonFinite(name));
+            }
+        }
+        if self.beta < 0.0 {
+            return Err(GamesError::InvalidParameter {
+                name: "beta",
+                reason: "imitation intensity must be >= 0",
+            });
+        }
+        if self.eta <= 0.0 {
+            return Err(GamesError::InvalidParameter {
+                name: "eta",
+                reason: "learning coefficient must be > 0",
+            });
+        }
+        if !(self.k_min > 0.0 && self.k_min <= self.k0 && self.k0 <= self.k_max) {
+            return Err(GamesError::BadKBounds {
+                k_min: self.k_min,
+                k0: self.k0,
+                k_max: self.k_max,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// The outcome of one run.
+#[cfg(feature = "alloc")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunOutcome {
+    /// Final number of players of each strategy.
+    pub counts: Vec<u32>,
+    /// Final k (its limit after absorption).
+    pub k: f64,
+    /// Stage games played.
+    pub games: u64,
+    /// Whether the population ended monomorphic.
+    pub absorbed: bool,
+}
+
+/// Equal initial shares: `N / n` players per strategy, the remainder going
+/// to the first strategies.
+#[cfg(feature = "alloc")]
+pub fn equal_counts(population: usize, n_strategies: usize) -> Vec<u32> {
+    let base = population / n_strategies;
+    let rem = population % n_strategies;
+    (0..n_strategies)
+        .map(|i| (base + usize::from(i < rem)) as u32)
+        .collect()
+}
+
+/// Uniform index in `0..n` from 32 random bits (multiply-shift; bias below
+/// `n / 2^32`).
+#[cfg(feature = "alloc")]
+#[inline]
+fn below(bits: u64, n: u64) -> u64 {
+    ((bits & 0xFFFF_FFFF) * n) >> 32
+}
+
+/// Runs the Fermi process once from the initial `counts` with the random
+/// stream `rng` (section 5.3.1).
+#[cfg(feature = "alloc")]
+pub fn run_once<R: Rng>(
+    game: &StageGame,
+    params: &FermiParams,
+    counts: &[u32],
+    rng: &mut R,
+) -> Result<RunOutcome, GamesError> {
+    params.validate()?;
+    let ns = game.strategies().len();
+    if counts.len() != ns || counts.iter().map(|&c| c as usize).sum::<usize>() != params.population
+    {
+        return Err(GamesError::InvalidParameter {
+            name: "initial counts",
+            reason: "need one count per strategy, summing to N",
+        });
+    }
+    let a0 = game.base().data();
+    let ncc = game.ncc().data();
+    let c = game.c();
+    let m = game.m();
+    let n = params.population as u64;
+    let (beta, eta, k_min, k_max) = (params.beta, params.eta, params.k_min, params.k_max);
+    // Per pair of pairings (P_a vs P_c, P_b vs P_d): the k step of (5.17),
+    // and E_b - E_a = d0 - k dn; when dn = 0 the Fermi probability (5.15)
+    // does not depend on k and is tabulated.
+    let ns2 = ns * ns;
+    let mut step = vec![0.0; ns2 * ns2];
+    let mut d0 = vec![0.0; ns2 * ns2];
+    let mut dn = vec![0.0; ns2 * ns2];
+    let mut pconst = vec![0.0; ns2 * ns2];
+    // Cache of the last Fermi probability per pair and the k it was
+    // computed at (k sits at a bound most of the time).
+    let mut cache_k = vec![f64::NAN; ns2 * ns2];
+    let mut cache_p = vec![0.0; ns2 * ns2];
+    for ia in 0..ns2 {
+        for ib in 0..ns2 {
+            let t = ia * ns2 + ib;
+            step[t] = k_step(ncc[ia] + ncc[ib], eta, m);
+            d0[t] = a0[ib] - a0[ia];
+            dn[t] = c * (ncc[ib] - ncc[ia]);
+            pconst[t] = fermi_probability(beta, 0.0, d0[t]);
+        }
+    }
+    let mut strat: Vec<u8> = Vec::with_capacity(params.population);
+    for (s, &cnt) in counts.iter().enumerate() {
+        strat.extend(core::iter::repeat_n(s as u8, cnt as usize));
+    }
+    let mut cnt: Vec<u32> = counts.to_vec();
+    let mut k = params.k0;
+    let pop = params.population as u32;
+    let mut absorbed = cnt.contains(&pop);
+    let (cap, stop_on_absorb) = match params.run_length {
+        RunLength::UntilAbsorbed { max_games } => (max_games, true),
+        RunLength::Fixed { games } => (games, false),
+    };
+    let mut games = 0u64;
+    while games < cap {
+        if absorbed && stop_on_absorb {
+            break;
+        }
+        let r1 = rng.next_u64();
+        let r2 = rng.next_u64();
+        let a = below(r1, n) as usize;
+        let mut b = below(r1 >> 32, n - 1) as usize;
+        if b >= a {
+            b += 1;
+        }
+        let mut pc = below(r2, n - 1) as usize;
+        if pc >= a {
+            pc += 1;
+        }
+        let mut pd = below(r2 >> 32, n - 1) as usize;
+        if pd >= b {
+            pd += 1;
+        }
+        let (sa, sb) = (strat[a] as usize, strat[b] as usize);
+        let ia = sa * ns + strat[pc] as usize;
+        let ib = sb * ns + strat[pd] as usize;
+        let t = ia * ns2 + ib;
+        if sa != sb {
+            let p = if dn[t] == 0.0 {
+                pconst[t]
+            } else if cache_k[t] == k {
+                cache_p[t]
+            } else {
+                let p = fermi_probability(beta, 0.0, d0[t] - k * dn[t]);
+                cache_k[t] = k;
+                cache_p[t] = p;
+                p
+            };
+            let u = (rng.next_u64() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0);
+            if u < p {
+                strat[a] = sb as u8;
+                cnt[sa] -= 1;
+                cnt[sb] += 1;
+                absorbed = cnt[sb] == pop;
+            }
+        }
+        k = clamp_k(k + step[t], k_min, k_max);
+        games += 1;
+    }
+    if absorbed && stop_on_absorb {
+        let s = cnt.iter().position(|&x| x == pop).unwrap_or(0);
+        let kt = k_update(k, 2.0 * ncc[s * ns + s], eta, m, k_min, k_max);
+        if kt > k {
+            k = k_max;
+        } else if kt < k {
+            k = k_min;
+        }
+    }
+    Ok(RunOutcome {
+        counts: cnt,
+        k,
+        games,
+        absorbed,
+    })
+}
+
+/// Averages over the runs at one value of eta (one point of Fig. 5.3).
+#[cfg(feature = "std")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct FermiPoint {
+    /// The learning coefficient.
+    pub eta: f64,
+    /// Mean final population share of each strategy (Fig. 5.3a).
+    pub shares: Vec<f64>,
+    /// epsilon_k: fraction of runs whose final k is k_min (Fig. 5.3b).
+    pub eps_k: f64,
+    /// Fraction of runs whose final k is k_max.
+    pub frac_k_max: f64,
+    /// Mean final k.
+    pub mean_k: f64,
+    /// Mean number of stage games per run.
+    pub mean_games: f64,
+    /// Fraction of runs that ended absorbed.
+    pub absorbed: f64,
+    /// Total stage games played at this eta.
+    pub total_games: u64,
+}
+
+/// The sweep of Fig. 5.3: for each eta, `runs` independent runs from equal
+/// shares, run `r` at point `i` seeded by [`stream_seed`]`(seed, i, r)`;
+/// parallel over all (eta, run) pairs with rayon, reduced in a fixed order,
+/// so the result is bit-identical for any thread count. `progress` is called
+/// with the number of runs just finished; `cancel` stops the sweep early
+/// (returning [`GamesError::Cancelled`]).
+#[cfg(feature = "std")]
+pub fn fermi_sweep(
+    game: &StageGame,
+    base: &FermiParams,
+    etas: &[f64],
+    runs: u64,
+    seed: u64,
+    progress: Option<&(dyn Fn(u64) + Sync)>,
+    cancel: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<Vec<FermiPoint>, GamesError> {
+    use rand_xoshiro::Xoshiro256PlusPlus;
+    use rand_xoshiro::rand_core::SeedableRng;
+    use rayon::prelude::*;
+    use std::sync::atomic::Ordering;
+
+    base.validate()?;
+    if runs == 0 || runs > 1 << 40 {
+        return Err(GamesError::InvalidParameter {
+            name: "runs",
+            reason: "need 1 <= runs <= 2^40",
+        });
+    }
+    let ns = game.strategies().len();
+    if ns > 255 {
+        return Err(GamesError::InvalidParameter {
+            name: "strategies",
+            reason: "at most 255 strategies",
+        });
+    }
+    let mut params = Vec::with_capacity(etas.len());
+    for &eta in etas {
+        let p = FermiParams {
+            eta,
+            ..base.clone()
+        };
+        p.validate()?;
+        params.push(p);
+    }
+    let init = equal_counts(base.population, ns);
+    let total = etas.len() as u64 * runs;
+    let outcomes: Vec<Option<RunOutcome>> = (0..total)
+        .into_par_iter()
+        .map(|idx| {
+            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                return None;
+            }
+            let (pt, run) = (idx / runs, idx % runs);
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, pt, run));
+            let out = run_once(game, &params[pt as usize], &init, &mut rng).ok();
+            if let Some(p) = progress {
+                p(1);
+            }
+            out
+        })
+        .collect();
+    if outcomes.iter().any(Option::is_none) {
+        return Err(GamesError::Cancelled);
+    }
+    let mut points = Vec::with_capacity(etas.len());
+    for (pt, chunk) in outcomes.chunks(runs as usize).enumerate() {
+        let p = &params[pt];
+        let mut sums = vec![0u64; ns];
+        let (mut at_min, mut at_max, mut absorbed, mut games) = (0u64, 0u64, 0u64, 0u64);
+        let mut ksum = 0.0;
+        for o in chunk.iter().flatten() {
+            for (s, &c) in sums.iter_mut().zip(&o.counts) {
+                *s += u64::from(c);
+            }
+            at_min += u64::from(o.k == p.k_min);
+            at_max += u64::from(o.k == p.k_max);
+            absorbed += u64::from(o.absorbed);
+            games += o.games;
+            ksum += o.k;
+        }
+        let r = runs as f64;
+        points.push(FermiPoint {
+            eta: p.eta,
+            shares: sums
+                .iter()
+                .map(|&s| s as f64 / (r * p.population as f64))
+                .collect(),
+            eps_k: at_min as f64 / r,
+            frac_k_max: at_max as f64 / r,
+            mean_k: ksum / r,
+            mean_games: games as f64 / r,
+            absorbed: absorbed as f64 / r,
+            total_games: games,
+        });
+    }
+    Ok(points)
+}
+
+/// The etas of Fig. 5.3: 1.0 to 3.0 in steps of 0.05 (41 values, computed as
+/// `1 + i / 20` to avoid accumulated round-off).
+pub fn thesis_etas() -> [f64; 41] {
+    let mut e = [0.0; 41];
+    for (i, v) in e.iter_mut().enumerate() {
+        *v = 1.0 + i as f64 / 20.0;
+    }
+    e
+}

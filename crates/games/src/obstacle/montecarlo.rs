@@ -1,0 +1,381 @@
+//! The parallel Monte Carlo engine of chapter 6 (sections 6.4.1-6.4.3).
+//!
+//! The unit of work is one (point, run): a point is an [`Evolution`] (N,
+//! lambda, beta, schedule T(k), tasks), a run one independent evolution of
+//! it. Each unit has its own xoshiro256++ stream seeded by SplitMix64 from
+//! (seed, point, run) ([`unit_rng`]), units run in parallel with rayon and
+//! are reduced in (point, run) order, so results are bit-identical for any
+//! thread count and any split of the work; a cluster can run any subset of
+//! units with [`run_unit`] and merge them with [`reduce_point`].
+
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::time::Instant;
+
+use rand_xoshiro::SplitMix64;
+use rand_xoshiro::Xoshiro256PlusPlus;
+use rand_xoshiro::rand_core::{Rng, SeedableRng};
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::evolution::{Evolution, RunSummary};
+use super::stats::{Estimate, StreamingMean};
+use crate::GamesError;
+
+/// The 64-bit key of unit (point, run) under master seed `seed`:
+/// `k = m(m(m(seed) ^ point) ^ run)` with m one SplitMix64 step.
+pub fn unit_seed(seed: u64, point: u64, run: u64) -> u64 {
+    let m = |x: u64| SplitMix64::seed_from_u64(x).next_u64();
+    m(m(m(seed) ^ point) ^ run)
+}
+
+/// The random stream of unit (point, run): xoshiro256++ seeded (through
+/// SplitMix64, as `seed_from_u64` does) from [`unit_seed`].
+pub fn unit_rng(seed: u64, point: u64, run: u64) -> Xoshiro256PlusPlus {
+    Xoshiro256PlusPlus::seed_from_u64(unit_seed(seed, point, run))
+}
+
+/// One unit of work: run `run` of point `point`.
+pub fn run_unit(evolution: &Evolution, seed: u64, point: u64, run: u64) -> RunSummary {
+    evolution.summary(&mut unit_rng(seed, point, run))
+}
+
+/// Progress and cancellation hooks for long sweeps (CLI progress bar,
+/// Ctrl-C in Python), plus an optional thread count.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Control<'a> {
+    /// Incremented once per finished unit.
+    pub progress: Option<&'a AtomicU64>,
+    /// When set, remaining units are skipped and the sweep returns
+    /// [`GamesError::Cancelled`].
+    pub cancel: Option<&'a AtomicBool>,
+    /// Worker threads (None: rayon's global pool).
+    pub threads: Option<usize>,
+}
+
+/// The four quantities of section 6.4.2 (plus n_C and n_B themselves), as
+/// means or as the half-widths of their 95 % confidence intervals.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Quantities {
+    /// n_C.
+    pub n_c: f64,
+    /// n_B.
+    pub n_b: f64,
+    /// n_C / N (Figs. 6.19, 6.23, 6.27, 6.31).
+    pub n_c_frac: f64,
+    /// n_B / N (Figs. 6.21, 6.25, 6.29, 6.33).
+    pub n_b_frac: f64,
+    /// Mean personality (Figs. 6.20, 6.24, 6.28, 6.32).
+    pub mean_s: f64,
+    /// Success rate (Figs. 6.22, 6.26, 6.30, 6.34).
+    pub success_rate: f64,
+}
+
+/// The aggregated result of one point: means over runs of the per-run
+/// time-averages, with 95 % confidence half-widths over runs (`ci95`).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PointResult {
+    /// Index of the point in the sweep.
+    pub point: u64,
+    /// Group size N.
+    pub n: usize,
+    /// Update rate lambda.
+    pub lambda: f64,
+    /// Threshold T of the first task (the fixed T of fixed-task points).
+    pub threshold: f64,
+    /// T / N.
+    pub threshold_frac: f64,
+    /// Steepness beta.
+    pub beta: f64,
+    /// Tasks per run.
+    pub tasks: u64,
+    /// Runs.
+    pub runs: u64,
+    /// The means.
+    #[serde(flatten)]
+    pub mean: Quantities,
+    /// Half-widths of the 95 % confidence intervals (Student t over runs).
+    pub ci95: Quantities,
+}
+
+impl PointResult {
+    /// The mean and interval of one quantity by name (`"n_c"`, `"n_b"`,
+    /// `"n_c_frac"`, `"n_b_frac"`, `"mean_s"`, `"success_rate"`).
+    pub fn estimate(&self, name: &str) -> Option<Estimate> {
+        let pick = |q: &Quantities| match name {
+            "n_c" => Some(q.n_c),
+            "n_b" => Some(q.n_b),
+            "n_c_frac" => Some(q.n_c_frac),
+            "n_b_frac" => Some(q.n_b_frac),
+            "mean_s" => Some(q.mean_s),
+            "success_rate" => Some(q.success_rate),
+            _ => None,
+        };
+        Some(Estimate {
+            mean: pick(&self.mean)?,
+            half_width: pick(&self.ci95)?,
+            n: self.runs,
+        })
+    }
+}
+
+/// Reduces the run summaries of one point, in run order.
+pub fn reduce_point(point: u64, evolution: &Evolution, runs: &[RunSummary]) -> PointResult {
+    let mut acc = [StreamingMean::new(); 4];
+    for r in runs {
+        acc[0].push(r.n_c);
+        acc[1].push(r.n_b);
+        acc[2].push(r.mean_s);
+        acc[3].push(r.success_rate);
+    }
+    let n = evolution.n();
+    let inv = 1.0 / n as f64;
+    let t = evolution.schedule().threshold_at(1);
+    let e: Vec<Estimate> = acc.iter().map(StreamingMean::estimate).collect();
+    let q = |f: fn(&Estimate) -> f64| Quantities {
+        n_c: f(&e[0]),
+        n_b: f(&e[1]),
+        n_c_frac: f(&e[0]) * inv,
+        n_b_frac: f(&e[1]) * inv,
+        mean_s: f(&e[2]),
+        success_rate: f(&e[3]),
+    };
+    PointResult {
+        point,
+        n,
+        lambda: evolution.lambda(),
+        threshold: t,
+        threshold_frac: t * inv,
+        beta: evolution.beta(),
+        tasks: evolution.tasks(),
+        runs: runs.len() as u64,
+        mean: q(|e| e.mean),
+        ci95: q(|e| e.half_width),
+    }
+}
+
+/// A sweep's result with the parameters that produced it.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SweepResult {
+    /// Master seed.
+    pub seed: u64,
+    /// Runs per point.
+    pub runs: u64,
+    /// Total number of tasks simulated.
+    pub total_tasks: u64,
+    /// Wall time of the sweep in seconds.
+    pub wall_seconds: f64,
+    /// Threads used.
+    pub threads: usize,
+    /// One record per point, in point order.
+    pub points: Vec<PointResult>,
+}
+
+impl SweepResult {
+    /// CSV: one line per point, every parameter in the columns and the
+    /// master seed in a leading `#` comment line.
+    pub fn to_csv(&self) -> String {
+        let mut out = format!(
+            "# shoal games sweep: seed={} runs={} total_tasks={} wall_seconds={:.3} threads={}\n",
+            self.seed, self.runs, self.total_tasks, self.wall_seconds, self.threads
+        );
+        out.push_str(
+            "point,n,lambda,threshold,threshold_frac,beta,tasks,runs,seed,\
+             n_c,n_c_ci,n_b,n_b_ci,n_c_frac,n_c_frac_ci,n_b_frac,n_b_frac_ci,\
+             mean_s,mean_s_ci,success_rate,success_rate_ci\n",
+        );
+        for p in &self.points {
+            let (m, c) = (&p.mean, &p.ci95);
+            out.push_str(&format!(
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                p.point,
+                p.n,
+                p.lambda,
+                p.threshold,
+                p.threshold_frac,
+                p.beta,
+                p.tasks,
+                p.runs,
+                self.seed,
+                format_args!("{},{}", m.n_c, c.n_c),
+                format_args!("{},{}", m.n_b, c.n_b),
+                format_args!("{},{}", m.n_c_frac, c.n_c_frac),
+                format_args!("{},{}", m.n_b_frac, c.n_b_frac),
+                format_args!("{},{}", m.mean_s, c.mean_s),
+                format_args!("{},{}", m.success_rate, c.success_rate)
+            ));
+        }
+        out
+    }
+
+    /// JSON (pretty), with the parameters.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
+    }
+}
+
+/// Runs `runs` independent evolutions of every point in parallel over the
+/// (point, run) units and reduces them per point.
+pub fn run_sweep(
+    points: &[Evolution],
+    runs: u64,
+    seed: u64,
+    control: Control<'_>,
+) -> Result<SweepResult, GamesError> {
+    if runs == 0 {
+        return Err(GamesError::InvalidParameter {
+            name: "runs",
+            reason: "must be >= 1",
+        });
+    }
+    if points.is_empty() {
+        return Err(GamesError::InvalidParameter {
+            name: "points",
+            reason: "the sweep has no point",
+        });
+    }
+    let start = Instant::now();
+    let job = || -> Result<(Vec<RunSummary>, usize), GamesError> {
+        let units = points.len() as u64 * runs;
+        let out: Vec<Option<RunSummary>> = (0..units)
+            .into_par_iter()
+            .map(|u| {
+                if control.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                    return None;
+                }
+                let (p, r) = (u / runs, u % runs);
+                let s = run_unit(&points[p as usize], seed, p, r);
+                if let Some(pr) = control.progress {
+                    pr.fetch_add(1, Ordering::Relaxed);
+                }
+                Some(s)
+            })
+            .collect();
+        let out: Option<Vec<RunSummary>> = out.into_iter().collect();
+        Ok((
+            out.ok_or(GamesError::Cancelled)?,
+            rayon::current_num_threads(),
+        ))
+    };
+    let (summaries, threads) = match control.threads {
+        Some(t) => rayon::ThreadPoolBuilder::new()
+            .num_threads(t.max(1))
+            .build()
+            .map_err(|_| GamesError::InvalidParameter {
+                name: "threads",
+                reason: "could not start the thread pool",
+            })?
+            .install(job)?,
+        None => job()?,
+    };
+    let runs_usize = runs as usize;
+    let points_out = points
+        .iter()
+        .enumerate()
+        .map(|(p, ev)| {
+            reduce_point(
+                p as u64,
+                ev,
+                &summaries[p * runs_usize..(p + 1) * runs_usize],
+            )
+        })
+        .collect();
+    let total_tasks = points.iter().map(|e| e.tasks()).sum::<u64>() * runs;
+    Ok(SweepResult {
+        seed,
+        runs,
+        total_tasks,
+        wall_seconds: start.elapsed().as_secs_f64(),
+        threads,
+        points: points_out,
+    })
+}
+
+/// The grid of fixed-task points N x lambda x T/N (section 6.4.2), in that
+/// nesting order (N outermost), beta and tasks common.
+pub fn grid(
+    ns: &[usize],
+    lambdas: &[f64],
+    threshold_fracs: &[f64],
+    tasks: u64,
+    beta: f64,
+) -> Result<Vec<Evolution>, GamesError> {
+    let mut out = Vec::with_capacity(ns.len() * lambdas.len() * threshold_fracs.len());
+    for &n in ns {
+        for &l in lambdas {
+            for &f in threshold_fracs {
+                out.push(Evolution::new(n, l, f * n as f64, tasks)?.with_beta(beta)?);
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bit_identical_for_any_thread_count_and_split() {
+        let points = grid(&[3, 7], &[0.3, 0.9], &[0.5, 1.0], 200, 10.0).unwrap();
+        let runs = 5;
+        let ctl = |t| Control {
+            threads: Some(t),
+            ..Default::default()
+        };
+        let a = run_sweep(&points, runs, 42, ctl(1)).unwrap();
+        let b = run_sweep(&points, runs, 42, ctl(2)).unwrap();
+        let c = run_sweep(&points, runs, 42, ctl(3)).unwrap();
+        assert_eq!(a.points, b.points);
+        assert_eq!(a.points, c.points);
+        // Units run one by one (as a cluster would) reduce to the same.
+        for (p, ev) in points.iter().enumerate() {
+            let units: Vec<RunSummary> = (0..runs).map(|r| run_unit(ev, 42, p as u64, r)).collect();
+            assert_eq!(reduce_point(p as u64, ev, &units), a.points[p]);
+        }
+        let d = run_sweep(&points, runs, 43, ctl(2)).unwrap();
+        assert_ne!(a.points, d.points);
+        assert_ne!(unit_seed(1, 0, 1), unit_seed(1, 1, 0));
+    }
+
+    #[test]
+    fn progress_cancel_and_outputs() {
+        let points = grid(&[4], &[0.5], &[0.5], 100, 10.0).unwrap();
+        let done = AtomicU64::new(0);
+        let r = run_sweep(
+            &points,
+            7,
+            1,
+            Control {
+                progress: Some(&done),
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(done.load(Ordering::Relaxed), 7);
+        assert_eq!(r.total_tasks, 700);
+        let csv = r.to_csv();
+        assert_eq!(csv.lines().count(), 3);
+        assert!(
+            csv.lines()
+                .nth(1)
+                .unwrap()
+                .starts_with("point,n,lambda,threshold")
+        );
+        let v: serde_json::Value = serde_json::from_str(&r.to_json()).unwrap();
+        assert_eq!(v["points"][0]["n"], 4);
+        assert!(v["points"][0]["success_rate"].as_f64().is_some());
+        let cancel = AtomicBool::new(true);
+        let c = run_sweep(
+            &points,
+            7,
+            1,
+            Control {
+                cancel: Some(&cancel),
+                ..Default::default()
+            },
+        );
+        assert_eq!(c, Err(GamesError::Cancelled));
+        assert!(run_sweep(&points, 0, 1, Control::default()).is_err());
+        assert!(run_sweep(&[], 1, 1, Control::default()).is_err());
+    }
+}

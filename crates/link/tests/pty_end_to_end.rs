@@ -1,0 +1,134 @@
+//! End to end over a pseudo-terminal pair, through the real serial-port code:
+//! the virtual robot (firmware + shoal-cpg CPG) on one end, the host API on the
+//! other. Set a gait, read feedback, observe the CPG's frequency change, kill
+//! the host and watch the robot fall back to its safe state.
+//!
+//! Time-outs are generous (tens of seconds) and every wait polls a condition,
+//! so a loaded 2-core machine slows the test down but does not fail it.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use serialport::TTYPort;
+use shoal_link::host::Host;
+use shoal_link::robot::{RobotConfig, RobotStatus, run_robot};
+use shoal_link::session::SessionConfig;
+use shoal_link::transport::SerialTransport;
+use shoal_link::{AckResult, Error, Mode};
+
+const ROBOT: u8 = 3;
+const WAIT: Duration = Duration::from_secs(60);
+
+fn wait_feedback_nu(host: &mut Host<SerialTransport>, target: f64, tol: f64) -> f64 {
+    let deadline = Instant::now() + WAIT;
+    let mut last = f64::NAN;
+    while Instant::now() < deadline {
+        if let Some((h, fb)) = host.next_feedback(ROBOT, Duration::from_secs(1)).unwrap() {
+            assert_eq!(h.src, ROBOT);
+            assert_eq!(h.dst, 0);
+            last = fb.nu.si();
+            if (last - target).abs() < tol && fb.mode == Mode::Swim {
+                return last;
+            }
+        }
+    }
+    panic!("feedback frequency never reached {target} Hz (last {last})");
+}
+
+#[test]
+fn pty_host_drives_virtual_robot_which_goes_safe_when_host_dies() {
+    let (master, slave) = TTYPort::pair().expect("pseudo-terminal pair");
+    let stop = Arc::new(AtomicBool::new(false));
+    let status = Arc::new(Mutex::new(RobotStatus::default()));
+    let mut cfg = RobotConfig::new(ROBOT);
+    cfg.session.heartbeat_ms = 200;
+    cfg.session.link_timeout_ms = 3000;
+    let robot = {
+        let stop = stop.clone();
+        let status = status.clone();
+        std::thread::spawn(move || {
+            run_robot(
+                SerialTransport::from_port(Box::new(slave)),
+                cfg,
+                stop,
+                Some(status),
+                |_, _| {},
+            )
+        })
+    };
+
+    let mut hcfg = SessionConfig::new(0, Mode::Host);
+    hcfg.heartbeat_ms = 200;
+    hcfg.link_timeout_ms = 3000;
+    // Generous retries: a loaded machine may delay an ACK.
+    hcfg.ack_timeout_ms = 500;
+    hcfg.max_tries = 20;
+    let mut host = Host::with_config(SerialTransport::from_port(Box::new(master)), hcfg).unwrap();
+
+    // 1. Set a gait; the CPG's measured frequency converges to it.
+    host.set_gait(ROBOT, 1.0, 0.0)
+        .expect("SET_GAIT 1 Hz acknowledged");
+    let nu1 = wait_feedback_nu(&mut host, 1.0, 0.01);
+    // 2. Change it; observe the frequency change in the feedback.
+    host.set_gait(ROBOT, 2.0, 0.2)
+        .expect("SET_GAIT 2 Hz acknowledged");
+    let nu2 = wait_feedback_nu(&mut host, 2.0, 0.01);
+    assert!(nu2 - nu1 > 0.95, "{nu1} -> {nu2}");
+    {
+        let s = status.lock().unwrap();
+        assert_eq!(s.cmd_nu, 2.0);
+        assert!((s.cmd_x - 0.2).abs() < 1e-12);
+        assert_eq!(s.mode, Mode::Swim);
+    }
+    // 3. A command outside the transition layer's range is acknowledged as
+    //    rejected, and the gait in force does not change.
+    match host.set_gait(ROBOT, 5.0, 0.0) {
+        Err(Error::Rejected(AckResult::Rejected)) => {}
+        other => panic!("expected a rejection, got {other:?}"),
+    }
+    assert_eq!(status.lock().unwrap().cmd_nu, 2.0);
+    // 4. Time sync over the pty.
+    let (rtt, offset) = host.timesync(ROBOT, WAIT).expect("TIMESYNC answered");
+    assert!((0.0..WAIT.as_millis() as f64).contains(&rtt), "rtt {rtt}");
+    assert!(offset.abs() < 60_000.0, "offset {offset}");
+    assert!(host.session().link_up(ROBOT));
+    assert_eq!(host.decoder_stats().errors(), 0);
+
+    // 5. Kill the host (its port closes); the robot must go to its safe state.
+    drop(host);
+    let killed = Instant::now();
+    let deadline = killed + WAIT;
+    let safe = loop {
+        let s = status.lock().unwrap().clone();
+        if s.mode == Mode::Safe {
+            break s;
+        }
+        assert!(Instant::now() < deadline, "robot never went safe: {s:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    // Not before the link time-out (3 s of silence, robot clock).
+    let t_safe = safe.transitions.last().unwrap().0;
+    let heard = safe.host_last_heard_ms.unwrap();
+    assert!(
+        t_safe >= heard + 3000,
+        "safe at {t_safe} ms, host last heard at {heard} ms"
+    );
+    assert!(!safe.host_link_up);
+    let modes: Vec<Mode> = safe.transitions.iter().map(|t| t.1).collect();
+    assert_eq!(modes, vec![Mode::Idle, Mode::Swim, Mode::Safe]);
+    // The safe state stops the undulation: amplitudes decay to 0.
+    let deadline = Instant::now() + WAIT;
+    loop {
+        let s = status.lock().unwrap().clone();
+        if s.r.iter().all(|r| r.abs() < 1e-3) {
+            assert_eq!(s.mode, Mode::Safe);
+            break;
+        }
+        assert!(Instant::now() < deadline, "amplitudes did not decay: {s:?}");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    stop.store(true, Ordering::Relaxed);
+    let end = robot.join().unwrap().unwrap();
+    assert_eq!(end.mode, Mode::Safe);
+}

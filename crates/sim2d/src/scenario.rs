@@ -1,0 +1,362 @@
+//! Scenario files (TOML): which experiment, its commands and parameters.
+//! Unknown keys and bad values are errors naming the file and line.
+
+use serde::{Deserialize, Serialize};
+
+use crate::camera::CameraParams;
+use crate::error::SimError;
+use crate::params::{FishParams, non_negative, positive};
+use crate::world::{ObstacleParams, TankParams};
+
+/// The experiment a scenario runs (section 3.3, chapter 4, chapter 6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Kind {
+    /// One fish swimming forward under (nu, X) commands (Fig. 3.2b).
+    Swim,
+    /// One fish turning (Fig. 3.7a/b): reports the radius.
+    Turn,
+    /// N fish removing the obstacle, 100 tasks (chapter 6).
+    Obstacle,
+}
+
+/// A command step: from time `t` on, frequency `freq` and offset `offset`
+/// (the behaviour sequence of Fig. 3.5 is four of these).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CommandStep {
+    /// Start time, s.
+    pub t: f64,
+    /// Frequency nu, Hz (0 stops the fish).
+    pub freq: f64,
+    /// Offset X, rad (> 0 turns right).
+    pub offset: f64,
+}
+
+/// The obstacle experiment (sections 6.1-6.3).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObstacleScenario {
+    /// Obstacle 1, 2 or 3 (1.6, 2.0, 2.5 kg).
+    pub number: u8,
+    /// Group size N.
+    pub fish: usize,
+    /// Tasks in the evolution (100 in the experiments).
+    pub tasks: usize,
+    /// Time limit of one task, s (30 s).
+    pub time_limit: f64,
+    /// Strategy update rate lambda (0.9 in the experiments).
+    pub lambda: f64,
+    /// Initial personality of every fish (0.5).
+    pub initial_personality: f64,
+    /// Frequency the C-players swim and push at, Hz.
+    pub push_freq: f64,
+    /// If set, every task has exactly this many pushers from t = 0 and no
+    /// game (the measurement of Table 6.1).
+    pub fixed_pushers: Option<usize>,
+    /// Overrides of the obstacle's physical parameters.
+    pub body: Option<ObstacleParams>,
+}
+
+impl Default for ObstacleScenario {
+    fn default() -> Self {
+        Self {
+            number: 1,
+            fish: 5,
+            tasks: 100,
+            time_limit: 30.0,
+            lambda: 0.9,
+            initial_personality: 0.5,
+            push_freq: 2.5,
+            fixed_pushers: None,
+            body: None,
+        }
+    }
+}
+
+impl ObstacleScenario {
+    /// The obstacle's physical parameters.
+    pub fn obstacle_params(&self) -> ObstacleParams {
+        self.body
+            .clone()
+            .unwrap_or_else(|| ObstacleParams::number(self.number))
+    }
+}
+
+/// Where outputs go (the CLI's flags override these).
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// MCAP log path.
+    pub mcap: Option<String>,
+    /// PNG render path.
+    pub png: Option<String>,
+}
+
+/// A whole scenario.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Which experiment.
+    pub kind: Kind,
+    /// Master seed of all random streams.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Physics step, s (1 ms default, see docs/sim2d.md).
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Duration (swim, turn), s.
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// Logging period of poses and joints, s.
+    #[serde(default = "default_log_period")]
+    pub log_period: f64,
+    /// The tank; swim and turn run in open water when absent.
+    #[serde(default)]
+    pub tank: Option<TankParams>,
+    /// The camera.
+    #[serde(default)]
+    pub camera: CameraParams,
+    /// Robot parameters.
+    #[serde(default)]
+    pub fish: FishParams,
+    /// Commands for swim / turn (at least one).
+    #[serde(default)]
+    pub command: Vec<CommandStep>,
+    /// The obstacle experiment.
+    #[serde(default)]
+    pub obstacle: Option<ObstacleScenario>,
+    /// Output paths.
+    #[serde(default)]
+    pub output: OutputConfig,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+fn default_dt() -> f64 {
+    1e-3
+}
+fn default_duration() -> f64 {
+    20.0
+}
+fn default_log_period() -> f64 {
+    0.04
+}
+
+impl Scenario {
+    /// A swim or turn scenario with one constant command.
+    pub fn single(kind: Kind, freq: f64, offset: f64, duration: f64) -> Self {
+        Self {
+            kind,
+            seed: 1,
+            dt: default_dt(),
+            duration,
+            log_period: default_log_period(),
+            tank: None,
+            camera: CameraParams::default(),
+            fish: FishParams::default(),
+            command: vec![CommandStep {
+                t: 0.0,
+                freq,
+                offset,
+            }],
+            obstacle: None,
+            output: OutputConfig::default(),
+        }
+    }
+
+    /// The obstacle scenario with defaults.
+    pub fn obstacle(cfg: ObstacleScenario, seed: u64) -> Self {
+        let mut s = Self::single(Kind::Obstacle, 0.0, 0.0, 0.0);
+        s.command.clear();
+        s.seed = seed;
+        s.log_period = 0.2;
+        s.tank = Some(TankParams::default());
+        s.obstacle = Some(cfg);
+        s
+    }
+
+    /// Parses TOML text; `file` names it in errors.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, SimError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| {
+            let (line, column) = e
+                .span()
+                .map(|sp| line_col(text, sp.start))
+                .unwrap_or((0, 0));
+            SimError::Scenario {
+                file: file.to_string(),
+                line,
+                column,
+                msg: e.message().to_string(),
+            }
+        })?;
+        s.validate().map_err(|e| match e {
+            SimError::Parameter { name, msg } => {
+                let (line, column) = find_key(text, &name);
+                SimError::Scenario {
+                    file: file.to_string(),
+                    line,
+                    column,
+                    msg: format!("invalid `{name}`: {msg}"),
+                }
+            }
+            other => other,
+        })?;
+        Ok(s)
+    }
+
+    /// Reads and parses a scenario file.
+    pub fn load(path: &str) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|e| SimError::io(path, e))?;
+        Self::from_toml_str(&text, path)
+    }
+
+    /// The scenario as TOML.
+    pub fn to_toml(&self) -> Result<String, SimError> {
+        toml::to_string(self).map_err(|e| SimError::param("scenario", e))
+    }
+
+    /// Checks every value.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if !self.dt.is_finite() || !(1e-4..=5e-3).contains(&self.dt) {
+            return Err(SimError::param("dt", "must be in [0.0001, 0.005] s"));
+        }
+        non_negative("duration", self.duration)?;
+        if self.duration > 36_000.0 {
+            return Err(SimError::param("duration", "must be at most 36000 s"));
+        }
+        positive("log_period", self.log_period)?;
+        if let Some(t) = &self.tank {
+            t.validate()?;
+        }
+        self.camera.validate()?;
+        self.fish.validate()?;
+        let mut last = f64::NEG_INFINITY;
+        for c in &self.command {
+            non_negative("t", c.t)?;
+            if c.t < last {
+                return Err(SimError::param("t", "command times must not decrease"));
+            }
+            last = c.t;
+            if !c.freq.is_finite() || !(c.freq == 0.0 || (0.5..=3.0).contains(&c.freq)) {
+                return Err(SimError::param(
+                    "freq",
+                    format!("must be 0 or in [0.5, 3.0] Hz, got {}", c.freq),
+                ));
+            }
+            if !c.offset.is_finite() || c.offset.abs() > 1.0 {
+                return Err(SimError::param(
+                    "offset",
+                    format!("must be in [-1, 1] rad, got {}", c.offset),
+                ));
+            }
+        }
+        match self.kind {
+            Kind::Swim | Kind::Turn => {
+                if self.command.is_empty() {
+                    return Err(SimError::param("command", "needs at least one [[command]]"));
+                }
+                positive("duration", self.duration)?;
+            }
+            Kind::Obstacle => {
+                let o = self.obstacle.as_ref().ok_or_else(|| {
+                    SimError::param("obstacle", "kind = \"obstacle\" needs [obstacle]")
+                })?;
+                if !(1..=3).contains(&o.number) {
+                    return Err(SimError::param("number", "obstacle must be 1, 2 or 3"));
+                }
+                if o.fish == 0 || o.fish > 14 {
+                    return Err(SimError::param("fish", "must be in 1..=14"));
+                }
+                if o.tasks == 0 || o.tasks > 10_000 {
+                    return Err(SimError::param("tasks", "must be in 1..=10000"));
+                }
+                positive("time_limit", o.time_limit)?;
+                if !(o.lambda > 0.0 && o.lambda < 1.0) {
+                    return Err(SimError::param("lambda", "must be in (0, 1)"));
+                }
+                if !(o.initial_personality > 0.0 && o.initial_personality <= 1.0) {
+                    return Err(SimError::param("initial_personality", "must be in (0, 1]"));
+                }
+                if !(0.5..=3.0).contains(&o.push_freq) {
+                    return Err(SimError::param("push_freq", "must be in [0.5, 3.0] Hz"));
+                }
+                if let Some(k) = o.fixed_pushers
+                    && k > o.fish
+                {
+                    return Err(SimError::param("fixed_pushers", "must be at most `fish`"));
+                }
+                if let Some(b) = &o.body {
+                    b.validate()?;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// 1-based line and column of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
+    (line, col)
+}
+
+/// Line of the first `key =` (the last path segment of `name`).
+fn find_key(text: &str, name: &str) -> (usize, usize) {
+    let key = name.rsplit('.').next().unwrap_or(name);
+    for (i, l) in text.lines().enumerate() {
+        let t = l.trim_start();
+        if let Some(rest) = t.strip_prefix(key)
+            && rest.trim_start().starts_with('=')
+        {
+            return (i + 1, l.len() - t.len() + 1);
+        }
+        if t.starts_with('[') && t.trim_matches(|c| c == '[' || c == ']') == key {
+            return (i + 1, 1);
+        }
+    }
+    (0, 0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn unknown_key_names_line() {
+        let text = "kind = \"swim\"\nduration = 5.0\nspeeed = 3\n";
+        let e = Scenario::from_toml_str(text, "x.toml").unwrap_err();
+        let s = e.to_string();
+        assert!(s.starts_with("x.toml:3:"), "{s}");
+        assert!(s.contains("speeed"), "{s}");
+    }
+
+    #[test]
+    fn bad_value_names_line() {
+        let text = "kind = \"swim\"\n\n[[command]]\nt = 0.0\nfreq = 7.0\noffset = 0.0\n";
+        let e = Scenario::from_toml_str(text, "y.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("y.toml:5:"), "{e}");
+        let text = "kind = \"swim\"\ndt = nan\n[[command]]\nt = 0.0\nfreq = 1.0\noffset = 0.0\n";
+        let e = Scenario::from_toml_str(text, "z.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("z.toml:2:"), "{e}");
+    }
+
+    #[test]
+    fn round_trip() {
+        let s = Scenario::single(Kind::Turn, 1.0, -0.5, 30.0);
+        let t = s.to_toml().unwrap();
+        assert_eq!(Scenario::from_toml_str(&t, "t").unwrap(), s);
+    }
+}

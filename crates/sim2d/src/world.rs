@@ -1,0 +1,827 @@
+//! The rapier2d tank: fish multibodies with servos and hydrodynamic strips,
+//! walls, the removable obstacle of section 6.1.1, stepped at a fixed dt.
+
+use rapier2d::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::SimError;
+use crate::gait::Gait;
+use crate::hydro::{self, SegmentStrips, V2};
+use crate::params::{FishParams, G, non_negative, positive};
+
+/// The tank of section 6.1.1 (300 x 200 cm) and its optional obstacle.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TankParams {
+    /// Length along x, m.
+    pub length: f64,
+    /// Width along y, m.
+    pub width: f64,
+    /// Wall thickness, m.
+    pub wall: f64,
+}
+
+impl Default for TankParams {
+    fn default() -> Self {
+        Self {
+            length: 3.0,
+            width: 2.0,
+            wall: 0.05,
+        }
+    }
+}
+
+impl TankParams {
+    /// Checks the values.
+    pub fn validate(&self) -> Result<(), SimError> {
+        positive("tank.length", self.length)?;
+        positive("tank.width", self.width)?;
+        positive("tank.wall", self.wall)
+    }
+}
+
+/// The removable obstacle (98 x 8 x 26 cm; 1.6, 2.0 or 2.5 kg, section
+/// 6.3.1) standing on the floor across the gap of a divider at `x`, between
+/// the starting area (x smaller) and the feeding area.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ObstacleParams {
+    /// Mass, kg (obstacles 1, 2, 3: 1.6, 2.0, 2.5).
+    pub mass: f64,
+    /// Length across the gap (y), m.
+    pub length: f64,
+    /// Thickness along x, m.
+    pub thickness: f64,
+    /// Height (vertical, for water drag), m.
+    pub height: f64,
+    /// Position of the obstacle's centre (and of the divider) along x, m.
+    pub x: f64,
+    /// Floor friction coefficient on the effective normal load m g (the
+    /// obstacle is nearly buoyant, so this lumps buoyancy in; calibrated
+    /// against Table 6.1, see docs/sim-calibration.md).
+    pub friction: f64,
+    /// Speed below which friction is regularised (viscous), m/s.
+    pub stick_speed: f64,
+    /// Broadside drag coefficient in water.
+    pub drag_cd: f64,
+    /// Added-mass coefficient on the broadside added mass rho pi (h/2)^2 L.
+    pub added_mass_ca: f64,
+    /// Displacement along +x counted as "removed", m.
+    pub success_displacement: f64,
+}
+
+impl Default for ObstacleParams {
+    fn default() -> Self {
+        Self::number(1)
+    }
+}
+
+impl ObstacleParams {
+    /// Obstacle 1, 2 or 3 of section 6.3.1 (1.6, 2.0 or 2.5 kg); others give
+    /// obstacle 1.
+    pub fn number(k: u8) -> Self {
+        // Friction fitted per obstacle against Tables 6.1/6.2 (the thesis's
+        // thresholds T are not proportional to the masses, so one Coulomb
+        // coefficient cannot fit all three; docs/sim-calibration.md).
+        let (mass, friction) = match k {
+            2 => (2.0, 0.153),
+            3 => (2.5, 0.204),
+            _ => (1.6, 0.14),
+        };
+        Self {
+            mass,
+            length: 0.98,
+            thickness: 0.08,
+            height: 0.26,
+            x: 1.5,
+            friction,
+            stick_speed: 0.002,
+            drag_cd: 2.0,
+            added_mass_ca: 0.2,
+            success_displacement: 0.15,
+        }
+    }
+
+    /// Checks the values.
+    pub fn validate(&self) -> Result<(), SimError> {
+        positive("obstacle.mass", self.mass)?;
+        positive("obstacle.length", self.length)?;
+        positive("obstacle.thickness", self.thickness)?;
+        positive("obstacle.height", self.height)?;
+        positive("obstacle.x", self.x)?;
+        non_negative("obstacle.friction", self.friction)?;
+        positive("obstacle.stick_speed", self.stick_speed)?;
+        non_negative("obstacle.drag_cd", self.drag_cd)?;
+        non_negative("obstacle.added_mass_ca", self.added_mass_ca)?;
+        positive("obstacle.success_displacement", self.success_displacement)
+    }
+}
+
+/// Pose of a fish or of the obstacle.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+pub struct Pose2 {
+    /// x, m.
+    pub x: f64,
+    /// y, m.
+    pub y: f64,
+    /// Heading (rad, counterclockwise from +x).
+    pub heading: f64,
+}
+
+struct StripState {
+    v: V2,
+    n: V2,
+}
+
+/// One simulated robot: four rigid bodies on three revolute multibody joints.
+pub struct Fish {
+    params: FishParams,
+    bodies: [RigidBodyHandle; 4],
+    strips: [SegmentStrips; 4],
+    prev: [Vec<StripState>; 4],
+    gait: Box<dyn Gait>,
+    targets: [f64; 3],
+    angles: [f64; 3],
+    torques: [f64; 3],
+    command: (f64, f64),
+    started: bool,
+}
+
+impl Fish {
+    /// Joint targets theta_i of the last step (rad, CPG convention).
+    pub fn targets(&self) -> [f64; 3] {
+        self.targets
+    }
+
+    /// Measured joint angles (rad, CPG convention).
+    pub fn angles(&self) -> [f64; 3] {
+        self.angles
+    }
+
+    /// Servo torques of the last step, N·m.
+    pub fn torques(&self) -> [f64; 3] {
+        self.torques
+    }
+
+    /// Current (nu, X) command.
+    pub fn command(&self) -> (f64, f64) {
+        self.command
+    }
+
+    /// The CPG / gait.
+    pub fn gait(&self) -> &dyn Gait {
+        self.gait.as_ref()
+    }
+
+    /// The CPG / gait, mutably.
+    pub fn gait_mut(&mut self) -> &mut dyn Gait {
+        self.gait.as_mut()
+    }
+
+    /// Physical parameters.
+    pub fn params(&self) -> &FishParams {
+        &self.params
+    }
+}
+
+/// Sign of the joint angle: theta_i of the CPG is the counterclockwise angle
+/// of link i relative to its parent times this. With +1, theta > 0 bends the
+/// tail to the right (seen from above, fish heading +x: the tail end moves to
+/// -y), and a positive offset X turns the fish to the right as section 3.1.4 requires (checked by `turn_direction` test).
+pub const JOINT_SIGN: f64 = 1.0;
+
+/// rapier solver iterations (substeps) per step. The joints are reduced
+/// coordinates (exact), so iterations only refine contacts; 1 instead of
+/// rapier's default 4 changes the swimming speed by < 1 % and halves the cost
+/// (docs/sim2d.md).
+pub const SOLVER_ITERATIONS: usize = 1;
+
+/// The whole simulated tank.
+pub struct World {
+    dt: f64,
+    time: f64,
+    steps: u64,
+    pipeline: PhysicsPipeline,
+    params: IntegrationParameters,
+    islands: IslandManager,
+    broad: BroadPhaseBvh,
+    narrow: NarrowPhase,
+    bodies: RigidBodySet,
+    colliders: ColliderSet,
+    impulse_joints: ImpulseJointSet,
+    multibody_joints: MultibodyJointSet,
+    soft: SoftBodySet,
+    ccd: CCDSolver,
+    fish: Vec<Fish>,
+    tank: Option<TankParams>,
+    obstacle: Option<(ObstacleParams, RigidBodyHandle, Pose2)>,
+}
+
+fn v2(v: Vector) -> V2 {
+    [v.x as f64, v.y as f64]
+}
+
+fn vr(v: V2) -> Vector {
+    Vector::new(v[0] as Real, v[1] as Real)
+}
+
+fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let mut r = a % t;
+    if r > std::f64::consts::PI {
+        r -= t;
+    } else if r <= -std::f64::consts::PI {
+        r += t;
+    }
+    r
+}
+
+impl World {
+    /// An empty world (no walls) stepped at `dt` seconds.
+    pub fn new(dt: f64) -> Result<Self, SimError> {
+        if !dt.is_finite() || !(1e-5..=0.01).contains(&dt) {
+            return Err(SimError::param(
+                "dt",
+                format!("must be in [1e-5, 0.01] s, got {dt}"),
+            ));
+        }
+        let params = IntegrationParameters {
+            dt: dt as Real,
+            num_solver_iterations: SOLVER_ITERATIONS,
+            ..IntegrationParameters::default()
+        };
+        Ok(Self {
+            dt,
+            time: 0.0,
+            steps: 0,
+            pipeline: PhysicsPipeline::new(),
+            params,
+            islands: IslandManager::new(),
+            broad: BroadPhaseBvh::new(),
+            narrow: NarrowPhase::new(),
+            bodies: RigidBodySet::new(),
+            colliders: ColliderSet::new(),
+            impulse_joints: ImpulseJointSet::new(),
+            multibody_joints: MultibodyJointSet::new(),
+            soft: SoftBodySet::new(),
+            ccd: CCDSolver::new(),
+            fish: Vec::new(),
+            tank: None,
+            obstacle: None,
+        })
+    }
+
+    /// Adds the tank's four walls (inner corner at the origin).
+    pub fn add_tank(&mut self, tank: &TankParams) -> Result<(), SimError> {
+        tank.validate()?;
+        let (l, w, t) = (tank.length, tank.width, tank.wall);
+        let walls = [
+            (l / 2.0, -t / 2.0, l / 2.0 + t, t / 2.0),
+            (l / 2.0, w + t / 2.0, l / 2.0 + t, t / 2.0),
+            (-t / 2.0, w / 2.0, t / 2.0, w / 2.0 + t),
+            (l + t / 2.0, w / 2.0, t / 2.0, w / 2.0 + t),
+        ];
+        for (cx, cy, hx, hy) in walls {
+            self.add_wall(cx, cy, hx, hy);
+        }
+        self.tank = Some(tank.clone());
+        Ok(())
+    }
+
+    fn add_wall(&mut self, cx: f64, cy: f64, hx: f64, hy: f64) {
+        let c = ColliderBuilder::cuboid(hx as Real, hy as Real)
+            .translation(Vector::new(cx as Real, cy as Real))
+            .friction(0.3)
+            .build();
+        self.colliders.insert(c);
+    }
+
+    /// Adds the divider at `obstacle.x` with a gap plugged by the obstacle,
+    /// centred in the tank's width.
+    pub fn add_obstacle(&mut self, ob: &ObstacleParams) -> Result<(), SimError> {
+        ob.validate()?;
+        let tank = self
+            .tank
+            .clone()
+            .ok_or_else(|| SimError::param("obstacle", "needs a tank"))?;
+        if ob.x <= 0.3 || ob.x >= tank.length - 0.3 || ob.length >= tank.width - 0.1 {
+            return Err(SimError::param(
+                "obstacle.x",
+                "obstacle does not fit the tank",
+            ));
+        }
+        let cy = tank.width / 2.0;
+        let gap = ob.length + 0.02;
+        // The divider: two fixed walls beside the gap, half as thick as the
+        // obstacle and flush with its downstream face, so that a pushed
+        // obstacle slides freely into the feeding area.
+        let half_wall = (tank.width - gap) / 4.0;
+        let dx = ob.x + ob.thickness / 4.0;
+        self.add_wall(dx, half_wall, ob.thickness / 4.0, half_wall);
+        self.add_wall(dx, tank.width - half_wall, ob.thickness / 4.0, half_wall);
+        let added = ob.added_mass_ca
+            * 1000.0
+            * std::f64::consts::PI
+            * (ob.height / 2.0).powi(2)
+            * ob.length;
+        let m = ob.mass + added;
+        let inertia = m * (ob.length.powi(2) + ob.thickness.powi(2)) / 12.0;
+        let body = RigidBodyBuilder::dynamic()
+            .translation(Vector::new(ob.x as Real, cy as Real))
+            .additional_mass_properties(MassProperties::new(
+                Vector::ZERO,
+                m as Real,
+                inertia as Real,
+            ))
+            .build();
+        let h = self.bodies.insert(body);
+        let c = ColliderBuilder::cuboid((ob.thickness / 2.0) as Real, (ob.length / 2.0) as Real)
+            .density(0.0)
+            .friction(0.3)
+            .build();
+        self.colliders.insert_with_parent(c, h, &mut self.bodies);
+        self.obstacle = Some((
+            ob.clone(),
+            h,
+            Pose2 {
+                x: ob.x,
+                y: cy,
+                heading: 0.0,
+            },
+        ));
+        Ok(())
+    }
+
+    /// Adds a fish with its head's joint 1 at `(x, y)` heading `heading`,
+    /// driven by `gait`. Returns its index.
+    pub fn add_fish(
+        &mut self,
+        params: FishParams,
+        pose: Pose2,
+        gait: Box<dyn Gait>,
+    ) -> Result<usize, SimError> {
+        params.validate()?;
+        for (n, v) in [("x", pose.x), ("y", pose.y), ("heading", pose.heading)] {
+            if !v.is_finite() {
+                return Err(SimError::param(n, "pose must be finite"));
+            }
+        }
+        let b = &params.body;
+        let h = &params.hydro;
+        let strips = hydro::build_strips(b, h);
+        let dir = [pose.heading.cos(), pose.heading.sin()];
+        let kappa = h.added_mass_folded;
+        // (origin offset along -dir, mass, com x, inertia about com, half length, radius)
+        let l3 = b.link_lengths[2];
+        let segs: [(f64, f64, f64, f64); 4] = {
+            let hl = b.head_length;
+            let hm = b.head_mass;
+            let head = (
+                hm,
+                hl / 2.0,
+                hm * (hl * hl + b.head_width.powi(2)) / 12.0,
+                0.0,
+            );
+            let mut out = [head, head, head, head];
+            let mut off = 0.0;
+            for i in 0..3 {
+                let l = b.link_lengths[i];
+                let m = b.link_masses[i];
+                let (mut mm, mut com, mut j) =
+                    (m, -l / 2.0, m * (l * l + b.link_widths[i].powi(2)) / 12.0);
+                if i == 2 {
+                    // Fold the fin into link 3.
+                    let fm = b.fin_mass;
+                    let fc = -l3 - b.fin_chord / 2.0;
+                    let fj = fm * b.fin_chord.powi(2) / 12.0;
+                    let tot = mm + fm;
+                    let c = (mm * com + fm * fc) / tot;
+                    j = j + mm * (com - c).powi(2) + fj + fm * (fc - c).powi(2);
+                    mm = tot;
+                    com = c;
+                }
+                out[i + 1] = (mm, com, j, off);
+                off += l;
+            }
+            out
+        };
+        let mut handles = [RigidBodyHandle::invalid(); 4];
+        for (k, &(m, com, j, off)) in segs.iter().enumerate() {
+            // Fold kappa of the strips' lateral added mass into the body.
+            let (ma, ca) = {
+                let ma = strips[k].added_mass() * kappa;
+                let (c, ja) = strips[k].added_mass_com_inertia();
+                (ma, (c, ja * kappa))
+            };
+            let tot = m + ma;
+            let c = (m * com + ma * ca.0) / tot;
+            let jj = j + m * (com - c).powi(2) + ca.1 + ma * (ca.0 - c).powi(2);
+            let origin = [pose.x - dir[0] * off, pose.y - dir[1] * off];
+            let rb = RigidBodyBuilder::dynamic()
+                .translation(vr(origin))
+                .rotation(pose.heading as Real)
+                .additional_mass_properties(MassProperties::new(
+                    Vector::new(c as Real, 0.0),
+                    tot as Real,
+                    jj as Real,
+                ))
+                .build();
+            let handle = self.bodies.insert(rb);
+            handles[k] = handle;
+            // Colliders (contact geometry only, no mass).
+            let (hl, r, cx) = if k == 0 {
+                (b.head_length / 2.0, b.head_width / 2.0, b.head_length / 2.0)
+            } else {
+                let l = b.link_lengths[k - 1];
+                (l / 2.0, b.link_widths[k - 1] / 2.0, -l / 2.0)
+            };
+            let seg_half = (hl - r).max(0.001);
+            let col = ColliderBuilder::capsule_x(seg_half as Real, r as Real)
+                .translation(Vector::new(cx as Real, 0.0))
+                .density(0.0)
+                .friction(0.2)
+                .build();
+            self.colliders
+                .insert_with_parent(col, handle, &mut self.bodies);
+        }
+        for i in 0..3 {
+            let anchor1 = if i == 0 { 0.0 } else { -b.link_lengths[i - 1] };
+            let joint = RevoluteJointBuilder::new()
+                .local_anchor1(Vector::new(anchor1 as Real, 0.0))
+                .local_anchor2(Vector::ZERO)
+                .contacts_enabled(false);
+            self.multibody_joints
+                .insert(handles[i], handles[i + 1], joint, true)
+                .ok_or_else(|| SimError::param("fish", "could not build the multibody"))?;
+        }
+        // Replace rapier's default joint damping by the servos' back-EMF
+        // damping, and add their reflected rotor inertia (armature).
+        let ids: Vec<Option<usize>> = handles[1..]
+            .iter()
+            .map(|&h| {
+                let l = self.multibody_joints.rigid_body_link(h).copied()?;
+                let mb = self.multibody_joints.get_multibody(l.multibody)?;
+                mb.link(l.id).map(|x| x.assembly_id())
+            })
+            .collect();
+        if let Some(link) = self.multibody_joints.rigid_body_link(handles[0]).copied()
+            && let Some(mb) = self.multibody_joints.get_multibody_mut(link.multibody)
+        {
+            mb.damping_mut().fill(0.0);
+            mb.armature_mut().fill(0.0);
+            for (j, id) in ids.iter().enumerate() {
+                if let Some(id) = *id {
+                    let s = &params.servos[j];
+                    mb.damping_mut()[id] = s.back_emf_damping() as Real;
+                    mb.armature_mut()[id] = s.rotor_inertia() as Real;
+                }
+            }
+        }
+        let prev = std::array::from_fn(|k| {
+            strips[k]
+                .strips
+                .iter()
+                .map(|_| StripState {
+                    v: [0.0; 2],
+                    n: [0.0; 2],
+                })
+                .collect()
+        });
+        self.fish.push(Fish {
+            params,
+            bodies: handles,
+            strips,
+            prev,
+            gait,
+            targets: [0.0; 3],
+            angles: [0.0; 3],
+            torques: [0.0; 3],
+            command: (0.0, 0.0),
+            started: false,
+        });
+        Ok(self.fish.len() - 1)
+    }
+
+    /// Sets fish `i`'s (nu, X) command.
+    pub fn set_command(&mut self, i: usize, nu: f64, x: f64) -> Result<(), SimError> {
+        let f = self
+            .fish
+            .get_mut(i)
+            .ok_or_else(|| SimError::param("fish", format!("no fish {i}")))?;
+        f.gait.set_command(nu, x)?;
+        f.command = (nu, x);
+        Ok(())
+    }
+
+    /// Time step, s.
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Simulated time, s.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The fish.
+    pub fn fish(&self) -> &[Fish] {
+        &self.fish
+    }
+
+    /// One fish, mutably (for its gait).
+    pub fn fish_mut(&mut self, i: usize) -> Option<&mut Fish> {
+        self.fish.get_mut(i)
+    }
+
+    /// The tank, if any.
+    pub fn tank(&self) -> Option<&TankParams> {
+        self.tank.as_ref()
+    }
+
+    /// The obstacle's parameters and initial pose, if any.
+    pub fn obstacle_params(&self) -> Option<(&ObstacleParams, Pose2)> {
+        self.obstacle.as_ref().map(|(p, _, s)| (p, *s))
+    }
+
+    /// The obstacle's current pose.
+    pub fn obstacle_pose(&self) -> Option<Pose2> {
+        let (_, h, _) = self.obstacle.as_ref()?;
+        let rb = &self.bodies[*h];
+        let t = rb.translation();
+        Some(Pose2 {
+            x: t.x as f64,
+            y: t.y as f64,
+            heading: rb.rotation().angle() as f64,
+        })
+    }
+
+    /// The obstacle's displacement along +x since the start, m.
+    pub fn obstacle_displacement(&self) -> Option<f64> {
+        let (_, _, start) = self.obstacle.as_ref()?;
+        Some(self.obstacle_pose()?.x - start.x)
+    }
+
+    /// Resets the obstacle to its initial pose, at rest.
+    pub fn reset_obstacle(&mut self) {
+        if let Some((_, h, start)) = &self.obstacle {
+            let rb = &mut self.bodies[*h];
+            rb.set_position(
+                Pose::new(Vector::new(start.x as Real, start.y as Real), 0.0),
+                true,
+            );
+            rb.set_linvel(Vector::ZERO, true);
+            rb.set_angvel(0.0, true);
+        }
+    }
+
+    /// Moves fish `i`'s head (joint 1) to a new pose, at rest; the joint
+    /// angles are kept (the fish is lifted and put back, as between tasks).
+    pub fn place_fish(&mut self, i: usize, pose: Pose2) -> Result<(), SimError> {
+        let f = self
+            .fish
+            .get(i)
+            .ok_or_else(|| SimError::param("fish", format!("no fish {i}")))?;
+        if !(pose.x.is_finite() && pose.y.is_finite() && pose.heading.is_finite()) {
+            return Err(SimError::param("pose", "must be finite"));
+        }
+        let handles = f.bodies;
+        self.bodies[handles[0]].set_position(
+            Pose::new(
+                Vector::new(pose.x as Real, pose.y as Real),
+                pose.heading as Real,
+            ),
+            true,
+        );
+        if let Some(link) = self.multibody_joints.rigid_body_link(handles[0]).copied()
+            && let Some(mb) = self.multibody_joints.get_multibody_mut(link.multibody)
+        {
+            mb.generalized_velocity_mut().fill(0.0);
+            mb.forward_kinematics(&self.bodies, true);
+            mb.update_rigid_bodies(&mut self.bodies, false);
+        }
+        for h in handles {
+            let rb = &mut self.bodies[h];
+            rb.set_linvel(Vector::ZERO, true);
+            rb.set_angvel(0.0, true);
+        }
+        let f = &mut self.fish[i];
+        f.started = false;
+        Ok(())
+    }
+
+    /// The pose of fish `i`'s head (joint 1 point, head heading) and its
+    /// centre-of-head velocity.
+    pub fn fish_pose(&self, i: usize) -> Option<(Pose2, V2)> {
+        let f = self.fish.get(i)?;
+        let rb = &self.bodies[f.bodies[0]];
+        let t = rb.translation();
+        Some((
+            Pose2 {
+                x: t.x as f64,
+                y: t.y as f64,
+                heading: rb.rotation().angle() as f64,
+            },
+            v2(rb.linvel()),
+        ))
+    }
+
+    /// The centre of mass of fish `i` (all four bodies), m.
+    pub fn fish_com(&self, i: usize) -> Option<V2> {
+        let f = self.fish.get(i)?;
+        let mut m = 0.0;
+        let mut c = [0.0; 2];
+        for h in f.bodies {
+            let rb = &self.bodies[h];
+            let mm = rb.mass() as f64;
+            let p = v2(rb.center_of_mass());
+            c = hydro::add(c, hydro::scale(p, mm));
+            m += mm;
+        }
+        Some(hydro::scale(c, 1.0 / m))
+    }
+
+    /// The outline points of fish `i`: nose, joints 1..3, fin root, trailing
+    /// edge (world frame), for rendering and logs.
+    pub fn fish_outline(&self, i: usize) -> Option<[V2; 6]> {
+        let f = self.fish.get(i)?;
+        let b = &f.params.body;
+        let p = |k: usize, x: f64| {
+            let rb = &self.bodies[f.bodies[k]];
+            v2(rb.position().transform_point(Vector::new(x as Real, 0.0)))
+        };
+        Some([
+            p(0, b.head_length),
+            p(0, 0.0),
+            p(1, -b.link_lengths[0]),
+            p(2, -b.link_lengths[1]),
+            p(3, -b.link_lengths[2]),
+            p(3, -b.link_lengths[2] - b.fin_chord),
+        ])
+    }
+
+    /// Advances the world by one step: gaits, servos, hydrodynamics, rapier.
+    pub fn step(&mut self) -> Result<(), SimError> {
+        let dt = self.dt;
+        for fi in 0..self.fish.len() {
+            self.apply_fish_forces(fi, dt);
+        }
+        self.apply_obstacle_forces();
+        self.pipeline.step(
+            Vector::ZERO,
+            &self.params,
+            &mut self.islands,
+            &mut self.broad,
+            &mut self.narrow,
+            &mut self.bodies,
+            &mut self.colliders,
+            &mut self.impulse_joints,
+            &mut self.multibody_joints,
+            &mut self.soft,
+            &mut self.ccd,
+            &(),
+            &(),
+        );
+        self.time += dt;
+        self.steps += 1;
+        for (i, f) in self.fish.iter().enumerate() {
+            let rb = &self.bodies[f.bodies[0]];
+            let v = rb.linvel();
+            if !v.x.is_finite() || !v.y.is_finite() || v.length() > 20.0 {
+                return Err(SimError::Diverged(format!(
+                    "fish {i} at t = {:.3} s (head speed {:?})",
+                    self.time, v
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Runs `n` steps.
+    pub fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
+        for _ in 0..n {
+            self.step()?;
+        }
+        Ok(())
+    }
+
+    #[allow(clippy::needless_range_loop)]
+    fn apply_fish_forces(&mut self, fi: usize, dt: f64) {
+        let f = &mut self.fish[fi];
+        for h in f.bodies {
+            let rb = &mut self.bodies[h];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+        }
+        // Servos (section 2.1) tracking the CPG's theta_i.
+        let targets = f.gait.step(dt);
+        f.targets = targets;
+        for j in 0..3 {
+            let (parent, child) = (&self.bodies[f.bodies[j]], &self.bodies[f.bodies[j + 1]]);
+            let ang = wrap(child.rotation().angle() as f64 - parent.rotation().angle() as f64);
+            let spd = child.angvel() as f64 - parent.angvel() as f64;
+            // Servo works in the CPG's sign convention.
+            let servo = &f.params.servos[j];
+            let drive = servo.drive_torque(targets[j], JOINT_SIGN * ang, JOINT_SIGN * spd);
+            f.angles[j] = JOINT_SIGN * ang;
+            f.torques[j] = drive - servo.back_emf_damping() * JOINT_SIGN * spd;
+            // The back-EMF part is the multibody's implicit joint damping.
+            let t = (JOINT_SIGN * drive) as Real;
+            self.bodies[f.bodies[j + 1]].add_torque(t, true);
+            self.bodies[f.bodies[j]].add_torque(-t, true);
+        }
+        // Hydrodynamics per strip.
+        let h = &f.params.hydro;
+        let b = &f.params.body;
+        let kappa = h.added_mass_folded;
+        let first = !f.started;
+        f.started = true;
+        for k in 0..4 {
+            let rb = &self.bodies[f.bodies[k]];
+            let pose = *rb.position();
+            let t = v2(pose.rotation.transform_vector(Vector::X));
+            let n = [-t[1], t[0]];
+            let mut forces: Vec<(V2, V2)> = Vec::with_capacity(f.strips[k].strips.len() + 2);
+            for (s, prev) in f.strips[k].strips.iter().zip(f.prev[k].iter_mut()) {
+                let p = pose.transform_point(Vector::new(s.x as Real, 0.0));
+                let v = v2(rb.velocity_at_point(p));
+                let mut force = hydro::resistive_force(s, v, t, n);
+                if !first {
+                    let fa = hydro::added_mass_force(s.added_mass, kappa, v, n, prev.v, prev.n, dt);
+                    force = hydro::add(force, fa);
+                }
+                prev.v = v;
+                prev.n = n;
+                forces.push((force, v2(p)));
+            }
+            if k == 0 {
+                // Nose drag and the pectoral fins' lateral resistance.
+                let nose = pose.transform_point(Vector::new(b.head_length as Real, 0.0));
+                let v = v2(rb.velocity_at_point(nose));
+                let area = b.head_width * b.head_depth * std::f64::consts::FRAC_PI_4;
+                forces.push((hydro::nose_drag(h.rho, h.cd_nose, area, v, t), v2(nose)));
+                let pp = pose.transform_point(Vector::new(
+                    (b.head_length - b.pectoral_position) as Real,
+                    0.0,
+                ));
+                let v = v2(rb.velocity_at_point(pp));
+                let vn = hydro::dot(v, n);
+                let fp = hydro::scale(
+                    n,
+                    -0.5 * h.rho * h.cn_pectoral * b.pectoral_area * vn.abs() * vn,
+                );
+                forces.push((fp, v2(pp)));
+            }
+            if k == 3 {
+                let te = pose
+                    .transform_point(Vector::new((-b.link_lengths[2] - b.fin_chord) as Real, 0.0));
+                let v = v2(rb.velocity_at_point(te));
+                let fl = hydro::lighthill_force(h.rho, b.fin_span_tip, h.c_tail, v, t, n);
+                forces.push((fl, v2(te)));
+            }
+            let rb = &mut self.bodies[f.bodies[k]];
+            for (force, p) in forces {
+                rb.add_force_at_point(vr(force), vr(p), true);
+            }
+        }
+    }
+
+    fn apply_obstacle_forces(&mut self) {
+        let Some((ob, h, _)) = &self.obstacle else {
+            return;
+        };
+        let rb = &mut self.bodies[*h];
+        rb.reset_forces(false);
+        rb.reset_torques(false);
+        let v = v2(rb.linvel());
+        let w = rb.angvel() as f64;
+        let m_tot = rb.mass() as f64;
+        let speed = hydro::dot(v, v).sqrt();
+        // Coulomb floor friction, regularised below `stick_speed`, applied as
+        // an (implicit) velocity damping so that it cannot overshoot.
+        let fric = ob.friction * ob.mass * G;
+        let c_lin = fric / (m_tot * speed.max(ob.stick_speed));
+        let inertia = m_tot * (ob.length.powi(2) + ob.thickness.powi(2)) / 12.0;
+        let torque = fric * ob.length / 4.0;
+        let c_ang = torque / (inertia * w.abs().max(2.0 * ob.stick_speed / ob.length));
+        // Water drag, broadside (along the obstacle's local x) and edgewise.
+        let rot = *rb.rotation();
+        let t = v2(rot.transform_vector(Vector::X));
+        let n = [-t[1], t[0]];
+        let vx = hydro::dot(v, t);
+        let vy = hydro::dot(v, n);
+        let kx = 0.5 * 1000.0 * ob.drag_cd * ob.length * ob.height;
+        let ky = 0.5 * 1000.0 * 1.0 * ob.thickness * ob.height;
+        let drag = hydro::add(
+            hydro::scale(t, -kx * vx.abs() * vx),
+            hydro::scale(n, -ky * vy.abs() * vy),
+        );
+        rb.set_linear_damping(c_lin as Real);
+        rb.set_angular_damping(c_ang as Real);
+        rb.add_force(vr(drag), true);
+    }
+}

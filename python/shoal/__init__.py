@@ -1,0 +1,32 @@
+"""shoal: control and coordination of robotic fish.
+
+Submodules:
+
+- :mod:`shoal.cpg` -- central pattern generators, the transition layer and APSO (thesis ch. 3).
+- :mod:`shoal.formation` -- antiphase synchronization of fish formations (ch. 4).
+- :mod:`shoal.games` -- evolutionary games (ch. 5 water polo, ch. 6 obstacle removal).
+- :mod:`shoal.link` -- the radio protocol between host and fish (ch. 2), serial links, MCAP logs.
+
+The native extension is :mod:`shoal._shoal`; use the submodules above.
+"""
+
+from . import _shoal, cpg
+from . import formation
+from . import games
+from . import link
+from .errors import DecodeError, LinkError, ParameterError, ParseError, ShoalError
+
+__version__: str = _shoal.__version__
+
+__all__ = [
+    "DecodeError",
+    "LinkError",
+    "ParameterError",
+    "ParseError",
+    "ShoalError",
+    "cpg",
+    "formation",
+    "games",
+    "link",
+    "__version__",
+]

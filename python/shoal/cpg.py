@@ -1,0 +1,402 @@
+"""Central pattern generators of one robotic fish (thesis ch. 3).
+
+* :class:`LinearCpg` -- the partially linearized CPG of eqs. (3.5)-(3.8)
+  (stable coupling sign of eq. 3.3, exact discretization by default, RK4 on
+  request), structural parameters alpha = beta = 11.68 nu, mu = 5.84 nu
+  unless overridden.
+* :class:`IjspeertCpg` -- Ijspeert's CPG, eqs. (3.16)-(3.19), RK4.
+* :func:`simulate` -- run either model from the zero state under one command
+  or a schedule and get ``(t, theta)`` numpy arrays (the same numbers as
+  ``shoal cpg``).
+* :class:`TransitionLayer` -- section 3.1.4: (nu, X) -> CPG inputs.
+* :func:`apso` -- adaptive PSO of section 3.2 with any Python callable as
+  fitness (its exceptions propagate).
+* :func:`servo_pulses` -- joint angles to R/C pulse widths with saturation.
+
+Phase biases are given relative to joint 1: ``biases = [varphi_12, ...,
+varphi_1N]``, the desired ``phi_j - phi_1``.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _shoal
+
+FloatArray = npt.NDArray[np.float64]
+PathLike = Union[str, "os.PathLike[str]"]
+
+__all__ = [
+    "LinearCpg",
+    "IjspeertCpg",
+    "TransitionLayer",
+    "simulate",
+    "load_schedule",
+    "fig35_commands",
+    "fig35_schedule",
+    "apso",
+    "servo_pulses",
+]
+
+
+def _opts(**kw: Any) -> Dict[str, Any]:
+    return {k: v for k, v in kw.items() if v is not None}
+
+
+class _Cpg:
+    """Common wrapper of the native ``CpgModel`` (both models)."""
+
+    def __init__(self, native: _shoal.CpgModel) -> None:
+        self._native = native
+
+    @property
+    def joints(self) -> int:
+        """Joint count N."""
+        return self._native.joints
+
+    @property
+    def time(self) -> float:
+        """Time since construction (s)."""
+        return self._native.time
+
+    def set_command(
+        self,
+        freq: float,
+        amplitudes: Sequence[float],
+        biases: Sequence[float],
+        offsets: Optional[Sequence[float]] = None,
+    ) -> None:
+        """Step change of the inputs (nu in Hz, R_i, varphi_1j, X_i in rad)."""
+        self._native.set_command(
+            freq, list(amplitudes), list(biases), None if offsets is None else list(offsets)
+        )
+
+    def command(self) -> Dict[str, Any]:
+        """The current inputs (freq, amplitudes, biases, offsets)."""
+        return self._native.command()
+
+    def step(
+        self, dt: float, steps: int = 1, correction: Optional[Sequence[float]] = None
+    ) -> None:
+        """Advance ``steps`` steps of ``dt`` seconds. ``correction`` (rad/s per
+        joint) is added to the desired phase velocity 2 pi nu during the steps
+        (zero-order hold), e.g. the inter-fish coupling of eq. (4.9)."""
+        c = None if correction is None else np.ascontiguousarray(correction, dtype=np.float64)
+        self._native.step(dt, steps, c)
+
+    def run(self, duration: float, dt: float) -> Tuple[FloatArray, FloatArray]:
+        """Step for ``duration`` s, returning ``(t, theta)`` sampled after each step
+        (t relative to the current time; the start sample included)."""
+        n = int(np.floor(duration / dt * (1 + 1e-9)))
+        t0 = self.time
+        ts = np.empty(n + 1)
+        th = np.empty((n + 1, self.joints))
+        ts[0], th[0] = t0, self.theta
+        for k in range(n):
+            self._native.step(dt, 1, None)
+            ts[k + 1] = t0 + (k + 1) * dt
+            th[k + 1] = self._native.theta
+        return ts, th
+
+    @property
+    def theta(self) -> FloatArray:
+        """Outputs theta_i = x_i + r_i cos phi_i (rad)."""
+        return self._native.theta
+
+    @property
+    def theta_dot(self) -> FloatArray:
+        """Output rates theta_i' (rad/s)."""
+        return self._native.theta_dot
+
+    @property
+    def phases(self) -> FloatArray:
+        """Phases phi_i (rad, unwrapped)."""
+        return self._native.phases
+
+    @property
+    def phase_velocities(self) -> FloatArray:
+        """Phase velocities phi_i' (rad/s)."""
+        return self._native.phase_velocities
+
+    @property
+    def amplitudes(self) -> FloatArray:
+        """Amplitudes r_i (rad)."""
+        return self._native.amplitudes
+
+    @property
+    def offsets(self) -> FloatArray:
+        """Offsets x_i (rad)."""
+        return self._native.offsets
+
+    def get_state(self) -> Dict[str, FloatArray]:
+        """The state: arrays r, dr, x, dx, phi, dphi."""
+        return self._native.get_state()
+
+    def set_state(
+        self,
+        r: Sequence[float],
+        dr: Sequence[float],
+        x: Sequence[float],
+        dx: Sequence[float],
+        phi: Sequence[float],
+        dphi: Sequence[float],
+    ) -> None:
+        """Replace the state (each a sequence of N finite values)."""
+        self._native.set_state(list(r), list(dr), list(x), list(dx), list(phi), list(dphi))
+
+
+class LinearCpg(_Cpg):
+    """The linear CPG of eqs. (3.5)-(3.8), starting from the zero state.
+
+    ``method`` is ``"exact"`` (closed-form discretization, default) or
+    ``"rk4"``; ``alpha``, ``beta``, ``mu`` (1/s) override eqs. (3.11)-(3.13).
+    """
+
+    def __init__(
+        self,
+        freq: float,
+        amplitudes: Sequence[float],
+        biases: Sequence[float],
+        offsets: Optional[Sequence[float]] = None,
+        *,
+        method: str = "exact",
+        alpha: Optional[float] = None,
+        beta: Optional[float] = None,
+        mu: Optional[float] = None,
+    ) -> None:
+        super().__init__(
+            _shoal.CpgModel(
+                "linear",
+                freq,
+                list(amplitudes),
+                list(biases),
+                None if offsets is None else list(offsets),
+                _opts(method=method, alpha=alpha, beta=beta, mu=mu),
+            )
+        )
+
+
+class IjspeertCpg(_Cpg):
+    """Ijspeert's CPG (eqs. 3.16-3.19) with omega_i = 2 pi freq, RK4, from the
+    zero state; defaults a_r = a_x = 20 rad/s, w_ij = coupling = 5/s."""
+
+    def __init__(
+        self,
+        freq: float,
+        amplitudes: Sequence[float],
+        biases: Sequence[float],
+        offsets: Optional[Sequence[float]] = None,
+        *,
+        a_r: Optional[float] = None,
+        a_x: Optional[float] = None,
+        coupling: Optional[float] = None,
+    ) -> None:
+        super().__init__(
+            _shoal.CpgModel(
+                "ijspeert",
+                freq,
+                list(amplitudes),
+                list(biases),
+                None if offsets is None else list(offsets),
+                _opts(a_r=a_r, a_x=a_x, coupling=coupling),
+            )
+        )
+
+
+ScheduleEntry = Mapping[str, Any]
+
+
+def simulate(
+    model: str = "linear",
+    freq: float = 1.0,
+    amplitudes: Optional[Sequence[float]] = None,
+    biases: Optional[Sequence[float]] = None,
+    offsets: Optional[Sequence[float]] = None,
+    duration: float = 10.0,
+    dt: float = 0.001,
+    *,
+    direction: Optional[float] = None,
+    clamp: bool = False,
+    schedule: Union[None, PathLike, Sequence[ScheduleEntry]] = None,
+    method: str = "exact",
+    speed_table: Optional[PathLike] = None,
+    alpha: Optional[float] = None,
+    beta: Optional[float] = None,
+    mu: Optional[float] = None,
+    a_r: Optional[float] = None,
+    a_x: Optional[float] = None,
+    coupling: Optional[float] = None,
+) -> Tuple[FloatArray, FloatArray]:
+    """Run ``model`` ("linear" or "ijspeert") from the zero state.
+
+    Returns ``(t, theta)``: ``t`` of shape (steps + 1,) with t_k = k dt and
+    ``theta`` of shape (steps + 1, N); identical to ``shoal cpg`` with the same
+    arguments. Without ``schedule`` one command holds; for 3 joints missing
+    amplitudes/biases come from the speed table and missing offsets from
+    ``direction`` X (X_1 = X_2 = X, X_3 = 0). ``schedule`` is a TOML file (see
+    docs/cpg.md) or a list of dicts with keys t, freq and optionally
+    amplitudes, biases, offsets, direction, clamp.
+    """
+    if schedule is None:
+        entry: Dict[str, Any] = _opts(
+            t=0.0,
+            freq=freq,
+            amplitudes=None if amplitudes is None else list(amplitudes),
+            biases=None if biases is None else list(biases),
+            offsets=None if offsets is None else list(offsets),
+            direction=direction,
+        )
+        entry["clamp"] = clamp
+        items: List[Dict[str, Any]] = [entry]
+    elif isinstance(schedule, (str, os.PathLike)):
+        items = load_schedule(schedule, speed_table=speed_table)
+    else:
+        items = [dict(e) for e in schedule]
+    options = _opts(
+        method=method,
+        alpha=alpha,
+        beta=beta,
+        mu=mu,
+        a_r=a_r,
+        a_x=a_x,
+        coupling=coupling,
+        speed_table=None if speed_table is None else os.fspath(speed_table),
+    )
+    if model.lower() == "ijspeert" and method == "exact":
+        options.pop("method")
+    return _shoal.cpg_simulate(model, items, duration, dt, options)
+
+
+def load_schedule(path: PathLike, speed_table: Optional[PathLike] = None) -> List[Dict[str, Any]]:
+    """Load a TOML schedule file (resolved through the transition layer) as a
+    list of dicts t, freq, amplitudes, biases, offsets."""
+    return _shoal.cpg_load_schedule(
+        os.fspath(path), None if speed_table is None else os.fspath(speed_table)
+    )
+
+
+def fig35_commands() -> List[Tuple[float, float, float, str]]:
+    """The (t, nu, X, behaviour) commands of the Fig. 3.5 sequence."""
+    return _shoal.cpg_fig35_commands()
+
+
+def fig35_schedule(layer: Optional["TransitionLayer"] = None) -> List[Dict[str, Any]]:
+    """The Fig. 3.5 sequence as a schedule (through ``layer``, default table)."""
+    layer = layer or TransitionLayer()
+    out = []
+    for t, nu, x, _ in fig35_commands():
+        c = layer.command(nu, x)
+        c["t"] = t
+        out.append(c)
+    return out
+
+
+class TransitionLayer:
+    """The transition layer of section 3.1.4 for the 3-joint fish.
+
+    ``speed_table`` is a TOML or JSON file (default: the shipped table);
+    direction commands are bounded by ``|X| <= max_direction`` (default 1 rad).
+    """
+
+    def __init__(
+        self, speed_table: Optional[PathLike] = None, max_direction: Optional[float] = None
+    ) -> None:
+        self._native = _shoal.CpgTransitionLayer(
+            None if speed_table is None else os.fspath(speed_table), max_direction
+        )
+
+    @classmethod
+    def from_toml(cls, text: str) -> "TransitionLayer":
+        """A layer over a speed table given as TOML text."""
+        obj = cls.__new__(cls)
+        obj._native = _shoal.CpgTransitionLayer.from_toml(text)
+        return obj
+
+    def command(self, freq: float, direction: float = 0.0) -> Dict[str, Any]:
+        """CPG inputs (freq, amplitudes, biases, offsets) for speed command
+        ``freq`` (Hz) and direction ``X`` (rad, > 0 turns right); out-of-range
+        values raise :class:`shoal.errors.ParameterError`."""
+        return self._native.command(freq, direction)
+
+    def command_clamped(
+        self, freq: float, direction: float = 0.0
+    ) -> Tuple[Dict[str, Any], Dict[str, float]]:
+        """Like :meth:`command` but clamps into range; the second dict holds the
+        requested values that were clamped (empty if none)."""
+        return self._native.command_clamped(freq, direction)
+
+    def lookup(self, freq: float) -> Tuple[List[float], List[float]]:
+        """f_speed(nu): interpolated (amplitudes, biases)."""
+        return self._native.lookup(freq)
+
+    def rows(self) -> List[Tuple[float, List[float], List[float], str]]:
+        """The table rows (freq, amplitudes, biases, provenance)."""
+        return self._native.rows()
+
+    @property
+    def freq_range(self) -> Tuple[float, float]:
+        """The table's frequency range (Hz)."""
+        return self._native.freq_range
+
+    @property
+    def max_direction(self) -> float:
+        """The bound on |X| (rad)."""
+        return self._native.max_direction
+
+    def to_toml(self) -> str:
+        """The speed table as TOML text."""
+        return self._native.to_toml()
+
+
+def apso(
+    fitness: Callable[[FloatArray], float],
+    bounds: Sequence[Tuple[float, float]],
+    *,
+    particles: int = 10,
+    iterations: int = 12,
+    c1: float = 1.8,
+    c2: float = 2.0,
+    w0: float = 0.9,
+    repeats: int = 5,
+    velocity_limit: float = 1.0,
+    maximize: bool = True,
+    seed: int = 0,
+) -> Dict[str, Any]:
+    """Adaptive PSO (section 3.2, eqs. 3.14-3.15) with the thesis's defaults.
+
+    ``fitness(position)`` is called ``repeats`` times per particle and
+    iteration and averaged; exceptions it raises propagate. Returns a dict
+    with best_position, best_fitness, best_iteration, evaluations and history
+    (arrays iteration, inertia, best, mean per iteration 0..M, as Fig. 3.2a).
+    """
+    return _shoal.apso_optimize(
+        fitness,
+        [(float(lo), float(hi)) for lo, hi in bounds],
+        dict(
+            particles=particles,
+            iterations=iterations,
+            c1=c1,
+            c2=c2,
+            w0=w0,
+            repeats=repeats,
+            velocity_limit=velocity_limit,
+            maximize=maximize,
+            seed=seed,
+        ),
+    )
+
+
+def servo_pulses(
+    theta: Sequence[float],
+    center_us: float = 1500.0,
+    us_per_rad: float = 1800.0 / np.pi,
+    min_us: float = 600.0,
+    max_us: float = 2400.0,
+) -> Tuple[List[float], List[bool]]:
+    """R/C pulse widths (us) for joint angles ``theta`` (rad), saturated to
+    [min_us, max_us]; returns (widths, saturated flags)."""
+    return _shoal.cpg_servo_pulses(list(theta), center_us, us_per_rad, min_us, max_us)

@@ -1,0 +1,270 @@
+"""shoal.formation: antiphase synchronization of fish formations (thesis ch. 4).
+
+Every fish runs ``theta_i' = omega + gamma * sum_{j in N_i} sin(theta_i - theta_j)``
+(eqs. 4.2-4.4); the positive sign drives neighbours to a phase difference of pi.
+
+Fish labels (``neighbors()``, ``root_set()``) are 1-based as in section 4.2.2;
+array positions (phases, adjacency rows) are 0-based.
+
+>>> from shoal import formation
+>>> formation.diamond([2, 3, 4, 3, 2]).neighbors()[3]
+[1, 3, 5]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+
+from . import _shoal
+from .errors import ParameterError
+
+FormationLayout = _shoal.FormationLayout
+PhaseGraph = _shoal.PhaseGraph
+
+Target = Union["_shoal.FormationLayout", "_shoal.PhaseGraph"]
+
+
+def diamond(lengths: Sequence[int]) -> _shoal.FormationLayout:
+    """A diamond formation with the given column lengths, front first (Fig. 4.3)."""
+    return FormationLayout.diamond([int(x) for x in lengths])
+
+
+def from_positions(positions: Iterable[Tuple[int, int]]) -> _shoal.FormationLayout:
+    """A formation from (column, lateral half-step) lattice positions."""
+    return FormationLayout.from_positions([(int(c), int(y)) for c, y in positions])
+
+
+def graph_from_neighbor_lists(lists: Sequence[Sequence[int]], one_based: bool = True) -> _shoal.PhaseGraph:
+    """A graph from neighbour lists N_i (1-based labels by default)."""
+    return PhaseGraph.from_neighbor_lists([[int(j) for j in l] for l in lists], one_based)
+
+
+def graph_from_edges(n: int, edges: Iterable[Tuple[int, int]]) -> _shoal.PhaseGraph:
+    """A graph on n fish from directed edges (i, j), 0-based: fish j listens to fish i."""
+    return PhaseGraph.from_edges(int(n), [(int(i), int(j)) for i, j in edges])
+
+
+def graph_from_adjacency(a: Any) -> _shoal.PhaseGraph:
+    """A graph from a square 0/1 matrix with ``a[i, j] = 1`` iff j is in N_i."""
+    m = np.ascontiguousarray(np.asarray(a, dtype=np.float64))
+    if m.ndim != 2:
+        raise ParameterError(f"adjacency must be 2-d, got shape {m.shape}")
+    return PhaseGraph.from_adjacency(m)
+
+
+def graph_from_networkx(g: Any, nodes: Optional[Sequence[Any]] = None) -> _shoal.PhaseGraph:
+    """A graph from a networkx graph. A directed edge (u, v) means v listens to
+    u (u in N_v, the thesis's edge (u, v)); an undirected edge goes both ways.
+    Fish are numbered in the order of ``nodes`` (default: ``list(g.nodes)``)."""
+    order = list(g.nodes) if nodes is None else list(nodes)
+    index = {v: k for k, v in enumerate(order)}
+    if len(index) != len(order) or set(index) != set(g.nodes):
+        raise ParameterError("nodes must list every node of the graph exactly once")
+    edges = []
+    for u, v in g.edges():
+        edges.append((index[u], index[v]))
+        if not g.is_directed():
+            edges.append((index[v], index[u]))
+    return PhaseGraph.from_edges(len(order), edges)
+
+
+def to_networkx(target: Target) -> Any:
+    """The neighbour graph as a networkx DiGraph on 1-based labels (edge (i, j): i in N_j)."""
+    import networkx as nx
+
+    g = _graph(target)
+    d = nx.DiGraph()
+    d.add_nodes_from(range(1, len(g) + 1))
+    d.add_edges_from((i + 1, j + 1) for i, j in g.edges())
+    return d
+
+
+def _graph(target: Target) -> _shoal.PhaseGraph:
+    if isinstance(target, FormationLayout):
+        return target.graph()
+    if isinstance(target, PhaseGraph):
+        return target
+    raise ParameterError(f"expected a FormationLayout or PhaseGraph, got {type(target).__name__}")
+
+
+def random_phases(n: int, seed: int, run: int = 0) -> np.ndarray:
+    """n phases uniform in [0, 2 pi) from the seeded stream (seed, 0, run)."""
+    return _shoal.formation_random_phases(int(seed), int(n), int(run))
+
+
+def laplacian_spectrum(target: Target) -> np.ndarray:
+    """Eigenvalues of the Laplacian L (complex, sorted by real part)."""
+    return _graph(target).laplacian_spectrum()
+
+
+def slowest_rate(target: Target, gamma: float = 1.0) -> float:
+    """gamma * the smallest non-zero real part of the eigenvalues of L: the
+    asymptotic convergence rate of the linearization (Theorem 4.2.4)."""
+    ev = laplacian_spectrum(target)
+    nz = ev[np.abs(ev) > 1e-9]
+    if nz.size == 0:
+        raise ParameterError("every eigenvalue of L is zero")
+    return float(gamma * nz.real.min())
+
+
+@dataclass
+class Simulation:
+    """A simulated run: ``phases[k, i]`` is theta_i at ``times[k]`` (unwrapped)."""
+
+    graph: _shoal.PhaseGraph
+    times: np.ndarray
+    phases: np.ndarray
+
+    @property
+    def errors(self) -> np.ndarray:
+        """max over neighbour pairs of |(theta_i - theta_j) mod 2 pi - pi| per sample."""
+        return _shoal.formation_error_series(self.graph, self.phases)
+
+    @property
+    def final_error(self) -> float:
+        """The antiphase error at the end."""
+        return float(self.errors[-1])
+
+    def differences(self) -> Tuple[List[int], List[int], np.ndarray]:
+        """(i, j, d[k, e]): 0-based pairs with j in N_i and (theta_i - theta_j) mod 2 pi."""
+        return _shoal.formation_pair_differences(self.graph, self.phases)
+
+    def sync_time(self, tol: float = 1e-3) -> Optional[float]:
+        """First sample time after which the error stays below tol."""
+        return _shoal.formation_sync_time(list(self.times), list(self.errors), float(tol))
+
+
+def simulate(
+    target: Target,
+    theta0: Optional[Any] = None,
+    *,
+    seed: int = 1,
+    t_end: float = 200.0,
+    dt: float = 0.01,
+    omega: float = 0.0,
+    gamma: float = 1.0,
+    sample_interval: float = 0.1,
+    adaptive_tol: Optional[float] = None,
+    parallel: bool = False,
+) -> Simulation:
+    """Simulates eq. (4.4) with RK4 (or adaptive Dormand-Prince when
+    ``adaptive_tol`` is given) from ``theta0`` (default: random phases of
+    ``seed``, as ``shoal formation --seed``)."""
+    g = _graph(target)
+    th0 = random_phases(len(g), seed) if theta0 is None else np.ascontiguousarray(theta0, dtype=np.float64)
+    t, ph = _shoal.formation_simulate(
+        g, th0, float(t_end), float(dt), float(omega), float(gamma), float(sample_interval), adaptive_tol, bool(parallel)
+    )
+    return Simulation(g, t, ph)
+
+
+def lyapunov(formation: _shoal.FormationLayout, theta: Any) -> List[float]:
+    """The Lyapunov functions V of section 4.2.2 (eq. 4.6), one per column."""
+    return _shoal.formation_lyapunov(formation.graph(), formation.column_of(), np.ascontiguousarray(theta, dtype=np.float64))
+
+
+def order_parameters(target: Target, theta: Any) -> Tuple[float, Optional[float]]:
+    """(-mean cos over neighbour pairs, staggered Kuramoto order or None): both 1 on E*."""
+    return _shoal.formation_order(_graph(target), np.ascontiguousarray(theta, dtype=np.float64))
+
+
+def jacobian(target: Target, theta: Any, omega: float = 0.0, gamma: float = 1.0) -> np.ndarray:
+    """Jacobian of eq. (4.4) at theta; equals -gamma L on E* (Theorem 4.2.4)."""
+    return _shoal.formation_jacobian(_graph(target), np.ascontiguousarray(theta, dtype=np.float64), omega, gamma)
+
+
+def monte_carlo(
+    target: Target,
+    runs: int,
+    seed: int = 1,
+    t_end: float = 150.0,
+    dt: float = 0.02,
+    tol: float = 1e-6,
+    omega: float = 0.0,
+    gamma: float = 1.0,
+) -> Dict[str, Any]:
+    """Fraction of random initial phases that reach antiphase (Theorem 4.2.5)."""
+    return _shoal.formation_monte_carlo(_graph(target), int(runs), int(seed), float(t_end), float(dt), float(tol), omega, gamma)
+
+
+def channel(
+    target: Target,
+    theta0: Any,
+    t_end: float,
+    *,
+    dt: float = 0.01,
+    omega: float = 4.69,
+    gamma: float = 1.5,
+    sample_period: float = 0.01,
+    delay: float = 0.0,
+    bits: Optional[int] = None,
+    receiver: str = "from-sample",
+    steady_fraction: float = 0.2,
+) -> Dict[str, Any]:
+    """Coupling through a radio channel: broadcast every ``sample_period`` s,
+    quantized to ``bits`` bits of a turn, delivered after ``delay`` s; the
+    receiver holds ("hold") or extrapolates at omega from the sample time
+    ("from-sample") or from the arrival time ("from-arrival")."""
+    return _shoal.formation_channel(
+        _graph(target),
+        np.ascontiguousarray(theta0, dtype=np.float64),
+        float(t_end),
+        dt,
+        omega,
+        gamma,
+        sample_period,
+        delay,
+        bits,
+        receiver,
+        steady_fraction,
+    )
+
+
+def coupled_cpgs(
+    target: Target,
+    first_phases: Sequence[float],
+    t_end: float = 30.0,
+    *,
+    dt: float = 1e-3,
+    sample: float = 0.01,
+    omega: float = 4.69,
+    amplitudes: Tuple[float, float, float] = (0.26, 0.44, 0.52),
+    biases: Tuple[float, float] = (-1.33, -1.85),
+    alpha: float = 8.72,
+    mu: float = 4.36,
+    gamma: float = 1.5,
+    t_on: float = 2.0,
+) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Coupled 3-joint CPGs of eq. (4.9) (defaults: Fig. 4.6). Returns
+    (times, phases[k, i, m], joint angles[k, i, m]); fish start swimming
+    steadily with first-joint phases ``first_phases``; coupling from ``t_on``."""
+    return _shoal.formation_coupled_cpgs(
+        _graph(target), [float(x) for x in first_phases], float(t_end), dt, sample, omega, amplitudes, biases, alpha, mu, gamma, t_on
+    )
+
+
+__all__ = [
+    "coupled_cpgs",
+    "FormationLayout",
+    "PhaseGraph",
+    "Simulation",
+    "channel",
+    "diamond",
+    "from_positions",
+    "graph_from_adjacency",
+    "graph_from_edges",
+    "graph_from_neighbor_lists",
+    "graph_from_networkx",
+    "jacobian",
+    "laplacian_spectrum",
+    "lyapunov",
+    "monte_carlo",
+    "order_parameters",
+    "random_phases",
+    "simulate",
+    "slowest_rate",
+    "to_networkx",
+]

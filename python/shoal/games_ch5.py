@@ -1,0 +1,308 @@
+"""Cooperation in robot water polo (thesis ch. 5), re-exported by :mod:`shoal.games`.
+
+* :func:`snowdrift` -- the modified snowdrift game (5.1) with the closed forms
+  (5.2)-(5.4) of its Nash equilibria and the welfare (5.6).
+* :func:`stage_matrix`, :func:`mutual_cooperation` -- the exact m-round stage
+  matrix of reactive strategies (eq. 5.7) and the expected mutual-cooperation
+  rounds per pairing.
+* :func:`nash_equilibria` -- all Nash equilibria of a bimatrix game as
+  components (degenerate games give continua), :func:`correlated_equilibrium`
+  and :func:`is_correlated_equilibrium` -- the CE linear program.
+* :func:`rest_points`, :func:`equilibria` -- every rest point and continuum of
+  the replicator dynamics (5.8), classified as ESS / ES set / none.
+* :func:`replicator`, :func:`flow_grid` -- trajectories and the flow pattern
+  of Fig. 5.2; :func:`ternary` maps simplex points to the plane.
+* :func:`table_5_1` -- the k sweep of Table 5.1 with bisected bifurcations.
+* :func:`fermi_sweep` -- the Fermi process with co-evolving k (Fig. 5.3).
+
+Strategies are a spec string (``"ALLC,TFT,STFT"`` or ``"1,1,1:0.5,0.9,0.2"``)
+or a sequence of names and ``(u, p, q)`` triples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _shoal
+
+FloatArray = npt.NDArray[np.float64]
+Strategies = Union[str, Sequence[Union[str, Tuple[float, float, float]]]]
+
+#: ALLC s_C = (1, 1, 1).
+ALLC: Tuple[float, float, float] = (1.0, 1.0, 1.0)
+#: TFT s_T = (1, 1, 0).
+TFT: Tuple[float, float, float] = (1.0, 1.0, 0.0)
+#: STFT s_ST = (0, 1, 0).
+STFT: Tuple[float, float, float] = (0.0, 1.0, 0.0)
+#: The thesis's strategies of eq. (5.7).
+THESIS_STRATEGIES = "ALLC,TFT,STFT"
+
+
+def _spec(strategies: Strategies) -> str:
+    if isinstance(strategies, str):
+        return strategies
+    parts = []
+    for s in strategies:
+        if isinstance(s, str):
+            parts.append(s)
+        else:
+            u, p, q = s
+            parts.append(f"{float(u)!r},{float(p)!r},{float(q)!r}")
+    return ":".join(parts) if len(parts) != 1 or not parts[0][0].isalpha() else parts[0]
+
+
+def _mat(a: Any) -> FloatArray:
+    arr = np.ascontiguousarray(np.asarray(a, dtype=np.float64))
+    if arr.ndim != 2:
+        from .errors import ParameterError
+
+        raise ParameterError(f"payoff matrix must be 2-d, got shape {arr.shape}")
+    return arr
+
+
+def snowdrift(
+    b: float = 1.5, c: float = 1.0, k: float = 0.5
+) -> Tuple[FloatArray, List[Tuple[float, float]], List[float]]:
+    """The snowdrift game (5.1): ``(M, [NE1, NE2, NE3], [S_NE1,2, S_NE3, S_CC])``."""
+    return _shoal.games_snowdrift(b, c, k)
+
+
+def welfare(b: float, c: float, k: float, w1: float, w2: float) -> float:
+    """Social welfare S(w1, w2) of eq. (5.5), computed from the matrix (5.1)."""
+    m, _, _ = snowdrift(b, c, k)
+    x = np.array([w1, 1.0 - w1])
+    y = np.array([w2, 1.0 - w2])
+    return float(x @ m @ y + y @ m @ x)
+
+
+def stage_matrix(
+    strategies: Strategies = THESIS_STRATEGIES,
+    b: float = 1.5,
+    c: float = 1.0,
+    m: int = 5,
+    k: float = 0.5,
+) -> FloatArray:
+    """The stage payoff matrix A(k) of eq. (5.7) (exact expectation)."""
+    return _shoal.games_stage_matrix(_spec(strategies), b, c, m, k)[0]
+
+
+def mutual_cooperation(
+    strategies: Strategies = THESIS_STRATEGIES, b: float = 1.5, c: float = 1.0, m: int = 5
+) -> FloatArray:
+    """Expected mutual-cooperation rounds N_cc[i, j] per pairing (eq. 5.17)."""
+    return _shoal.games_stage_matrix(_spec(strategies), b, c, m, 1.0)[1]
+
+
+@dataclass(frozen=True)
+class RestPoint:
+    """A rest point or a closed piece of a continuum of rest points of (5.8)."""
+
+    kind: str
+    """``"point"``, ``"segment"`` or ``"face"``."""
+    cls: str
+    """``"ESS"``, ``"ES set"`` or ``"none"`` (Defs. 5.2.1, 5.2.2)."""
+    nash: bool
+    neutrally_stable: bool
+    stable: bool
+    support: List[int]
+    vertices: FloatArray
+    eigenvalues: List[Tuple[float, float]]
+    parent: Optional[int]
+
+    @property
+    def point(self) -> FloatArray:
+        """The (first) vertex."""
+        return self.vertices[0]
+
+
+def _rest(d: Dict[str, Any]) -> RestPoint:
+    return RestPoint(
+        kind=d["kind"],
+        cls=d["class"],
+        nash=d["nash"],
+        neutrally_stable=d["neutrally_stable"],
+        stable=d["stable"],
+        support=list(d["support"]),
+        vertices=d["vertices"],
+        eigenvalues=list(d["eigenvalues"]),
+        parent=d["parent"],
+    )
+
+
+def rest_points(matrix: Any) -> List[RestPoint]:
+    """Every rest point and continuum of (5.8) for a square payoff matrix."""
+    return [_rest(d) for d in _shoal.games_rest_points(_mat(matrix))]
+
+
+def equilibria(
+    strategies: Strategies = THESIS_STRATEGIES,
+    b: float = 1.5,
+    c: float = 1.0,
+    m: int = 5,
+    k: float = 0.45,
+) -> List[RestPoint]:
+    """Rest points of the stage game's replicator dynamics (``shoal games equilibria``)."""
+    return rest_points(stage_matrix(strategies, b, c, m, k))
+
+
+@dataclass(frozen=True)
+class NashComponent:
+    """A connected component of the Nash equilibria of a bimatrix game."""
+
+    extreme: List[Tuple[FloatArray, FloatArray, Tuple[float, float]]]
+    """Extreme equilibria ``(x, y, (u, v))``."""
+    subsets: List[Tuple[FloatArray, FloatArray]]
+    """Maximal Nash subsets ``conv(xs) x conv(ys)`` as vertex arrays."""
+
+    @property
+    def isolated(self) -> bool:
+        """Whether the component is a single equilibrium."""
+        return len(self.extreme) == 1
+
+
+def nash_equilibria(a: Any, b: Optional[Any] = None) -> List[NashComponent]:
+    """All Nash equilibria of ``(a, b)`` (``b = a.T`` if omitted), by component."""
+    am = _mat(a)
+    bm = np.ascontiguousarray(am.T) if b is None else _mat(b)
+    out = []
+    for d in _shoal.games_nash(am, bm):
+        ext = [(np.array(x), np.array(y), (float(u[0]), float(u[1]))) for x, y, u in d["extreme"]]
+        subs = [(np.array(xs), np.array(ys)) for xs, ys in d["subsets"]]
+        out.append(NashComponent(ext, subs))
+    return out
+
+
+def correlated_equilibrium(a: Any, b: Optional[Any] = None, objective: str = "max") -> Dict[str, Any]:
+    """The welfare-maximising (``"max"``) or -minimising CE: ``p``, ``payoffs``, ``welfare``."""
+    am = _mat(a)
+    bm = np.ascontiguousarray(am.T) if b is None else _mat(b)
+    return _shoal.games_correlated(am, bm, objective)
+
+
+def is_correlated_equilibrium(a: Any, b: Optional[Any], p: Any, tol: float = 1e-9) -> bool:
+    """Whether the joint distribution ``p`` lies in the CE polytope of ``(a, b)``."""
+    am = _mat(a)
+    bm = np.ascontiguousarray(am.T) if b is None else _mat(b)
+    return _shoal.games_is_correlated(am, bm, _mat(p), tol)
+
+
+def replicator(
+    matrix: Any, x0: Sequence[float], t_end: float, dt: float = 0.01, every: int = 1
+) -> Tuple[FloatArray, FloatArray]:
+    """A trajectory ``(t, x)`` of (5.8) (RK4, stays on the simplex)."""
+    return _shoal.games_replicator(_mat(matrix), [float(v) for v in x0], t_end, dt, every)
+
+
+def flow_grid(matrix: Any, resolution: int = 30) -> Tuple[FloatArray, FloatArray, FloatArray]:
+    """The flow pattern of Fig. 5.2: grid points, field and speed."""
+    return _shoal.games_flow_grid(_mat(matrix), resolution)
+
+
+def ternary(x: Any) -> Tuple[FloatArray, FloatArray]:
+    """Planar coordinates of simplex points: vertex 1 at (0, 0), 2 at (1, 0), 3 at (1/2, sqrt(3)/2)."""
+    arr = np.atleast_2d(np.asarray(x, dtype=np.float64))
+    return arr[:, 1] + 0.5 * arr[:, 2], (np.sqrt(3.0) / 2.0) * arr[:, 2]
+
+
+def table_5_1(
+    strategies: Strategies = THESIS_STRATEGIES,
+    b: float = 1.5,
+    c: float = 1.0,
+    m: int = 5,
+    k_min: float = 0.01,
+    k_max: float = 2.5,
+    grid: int = 200,
+) -> Dict[str, Any]:
+    """Table 5.1 by a k sweep: ``bifurcations`` and ``rows`` (with :class:`RestPoint` lists)."""
+    d = _shoal.games_table(_spec(strategies), b, c, m, k_min, k_max, grid)
+    for r in d["rows"]:
+        r["rest_points"] = [_rest(x) for x in r["rest_points"]]
+    return d
+
+
+def thesis_etas() -> FloatArray:
+    """The learning coefficients of Fig. 5.3: 1.0 to 3.0 in steps of 0.05."""
+    return 1.0 + np.arange(41) / 20.0
+
+
+@dataclass(frozen=True)
+class FermiResult:
+    """Averages of the Fermi sweep per eta (Fig. 5.3)."""
+
+    eta: FloatArray
+    shares: FloatArray
+    """Mean final share of each strategy, shape (etas, strategies)."""
+    eps_k: FloatArray
+    """Fraction of runs ending with k = k_min."""
+    frac_k_max: FloatArray
+    mean_k: FloatArray
+    mean_games: FloatArray
+    absorbed: FloatArray
+    stage_games: int
+
+
+def fermi_sweep(
+    etas: Optional[Sequence[float]] = None,
+    runs: int = 10_000,
+    seed: int = 1,
+    strategies: Strategies = THESIS_STRATEGIES,
+    b: float = 1.5,
+    c: float = 1.0,
+    m: int = 5,
+    population: int = 12,
+    beta: float = 2.0,
+    k0: float = 0.5,
+    k_min: float = 0.1,
+    k_max: float = 1.5,
+    max_games: int = 10_000_000,
+    fixed_games: Optional[int] = None,
+) -> FermiResult:
+    """The Fermi process of section 5.3 swept over eta (parallel, seeded per run)."""
+    e = list(thesis_etas() if etas is None else etas)
+    d = _shoal.games_fermi_sweep(
+        _spec(strategies),
+        b,
+        c,
+        m,
+        [float(v) for v in e],
+        runs,
+        seed,
+        population,
+        beta,
+        k0,
+        k_min,
+        k_max,
+        max_games,
+        fixed_games,
+    )
+    return FermiResult(**d)
+
+
+__all__ = [
+    "ALLC",
+    "STFT",
+    "TFT",
+    "THESIS_STRATEGIES",
+    "FermiResult",
+    "NashComponent",
+    "RestPoint",
+    "correlated_equilibrium",
+    "equilibria",
+    "fermi_sweep",
+    "flow_grid",
+    "is_correlated_equilibrium",
+    "mutual_cooperation",
+    "nash_equilibria",
+    "replicator",
+    "rest_points",
+    "snowdrift",
+    "stage_matrix",
+    "table_5_1",
+    "ternary",
+    "thesis_etas",
+    "welfare",
+]

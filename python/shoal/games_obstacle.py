@@ -1,0 +1,293 @@
+"""Personalities and leadership in obstacle removal (thesis chapter 6).
+
+Exposed as :mod:`shoal.games.obstacle`. The model (section 6.2.1): N fish
+with personalities s_i in (0, 1]; in each task the fish with the shortest
+exponential decision time (mean 1/s_i) initiates, every other fish follows
+with probability 1 - s_i or free-rides, the obstacle is removed with
+probability f(n_C, T) = 1 / (1 + exp(-beta (n_C - T))) (eq. 6.2), and the
+initiator's personality is updated by s <- r lambda + s (1 - lambda)
+(eq. 6.4, r = 1 on success).
+
+Everything runs in the Rust engine (``shoal_games::obstacle``); sweeps
+release the GIL and stop on Ctrl-C. Results are numpy arrays and dicts.
+
+Seeds: run ``r`` of a point uses the stream seeded from ``(seed, point, r)``,
+so :func:`evolve` with ``run=r`` reproduces run ``r`` of :func:`run` (and of
+``shoal games obstacle``) exactly.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _shoal
+
+__all__ = [
+    "BETA",
+    "SWEEP_N",
+    "SWEEP_LAMBDAS",
+    "SWEEP_THRESHOLD_FRACS",
+    "TABLE_6_2",
+    "TABLE_6_3",
+    "success_probability",
+    "schedule",
+    "changed_schedule",
+    "evolve",
+    "run",
+    "sweep",
+    "fixed_tasks",
+    "changed_tasks",
+    "experimental_setting",
+    "table_6_1",
+    "parse_table",
+    "fit",
+    "fit_table",
+    "goodness_vs_beta",
+    "min_acceptable_beta",
+]
+
+#: The steepness of eq. (6.2) chosen in section 6.3.2.
+BETA: float = 10.0
+#: Group sizes of the statistical sweep (section 6.4.2).
+SWEEP_N: Tuple[int, ...] = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 20, 30)
+#: Update rates of the sweep.
+SWEEP_LAMBDAS: Tuple[float, ...] = tuple(k / 10 for k in range(1, 10))
+#: T / N of the sweep.
+SWEEP_THRESHOLD_FRACS: Tuple[float, ...] = tuple(k / 10 for k in range(1, 11))
+#: Table 6.2 as printed: (T, SSE, R-square, RMSE) of obstacles 1-3 at beta = 10.
+TABLE_6_2: Tuple[Tuple[float, float, float, float], ...] = (
+    (1.972, 4.974e-9, 1.0, 3.097e-5),
+    (2.801, 1.108e-7, 1.0, 0.0001489),
+    (4.818, 7.779e-8, 1.0, 0.0001247),
+)
+#: Table 6.3 (robot experiments): (N, obstacle, mean n_C, mean n_B, success rate).
+TABLE_6_3: Tuple[Tuple[int, int, float, float, float], ...] = (
+    (2, 1, 1.93, 0.4158, 0.41),
+    (3, 1, 2.75, 0.9109, 0.86),
+    (4, 1, 2.88, 1.6949, 0.87),
+    (5, 1, 3.37, 2.2673, 0.91),
+    (3, 2, 2.75, 0.5545, 0.56),
+    (4, 2, 3.10, 0.7723, 0.66),
+    (5, 2, 3.96, 0.9109, 0.76),
+    (5, 3, 4.79, 0.6931, 0.69),
+)
+
+Schedule = List[Tuple[int, float]]
+
+
+def success_probability(n_c: Any, threshold: float, beta: float = BETA) -> npt.NDArray[np.float64]:
+    """f(n_C, T) of eq. (6.2), elementwise over ``n_c`` (computed in Rust)."""
+    arr = np.asarray(n_c, dtype=np.float64)
+    out = np.array([_shoal.obstacle_success_probability(float(x), threshold, beta) for x in arr.ravel()])
+    return out.reshape(arr.shape)
+
+
+def schedule(
+    n: int,
+    threshold: Optional[float] = None,
+    threshold_frac: Optional[float] = None,
+    segments: Optional[Sequence[Tuple[int, float]]] = None,
+) -> Schedule:
+    """A threshold schedule ``[(first_task, T), ...]`` (first task 1).
+
+    Give one of ``threshold`` (fixed T), ``threshold_frac`` (T = f N) or
+    ``segments``; the default is T = 0.4 N.
+    """
+    given = sum(x is not None for x in (threshold, threshold_frac, segments))
+    if given > 1:
+        from .errors import ParameterError
+
+        raise ParameterError("give only one of threshold, threshold_frac, segments")
+    if segments is not None:
+        return [(int(k), float(t)) for k, t in segments]
+    if threshold is not None:
+        return [(1, float(threshold))]
+    if threshold_frac is not None:
+        return [(1, float(threshold_frac) * n)]
+    return [(1, 0.4 * n)]
+
+
+def changed_schedule(n: int = 10) -> Schedule:
+    """Section 6.4.3 (errata 3): T = 0.1N for tasks 1-2000, 0.9N for 2001-4000, 0.1N after."""
+    return [(1, 0.1 * n), (2001, 0.9 * n), (4001, 0.1 * n)]
+
+
+def _opts(**kw: Any) -> Dict[str, Any]:
+    return {k: v for k, v in kw.items() if v is not None}
+
+
+def evolve(
+    n: int = 10,
+    lam: float = 0.9,
+    threshold: Optional[float] = None,
+    *,
+    threshold_frac: Optional[float] = None,
+    segments: Optional[Sequence[Tuple[int, float]]] = None,
+    tasks: int = 10_000,
+    seed: int = 0,
+    run: int = 0,
+    beta: float = BETA,
+    initial: Optional[Sequence[float]] = None,
+    literal: bool = False,
+) -> Dict[str, Any]:
+    """One evolution with full per-task records (Figs. 6.13-6.18, 6.35-6.37).
+
+    Returns a dict of numpy arrays: ``personalities`` (tasks x N, after each
+    task's update), ``initiator`` (0-based), ``n_c``, ``n_b``, ``success``,
+    ``threshold``, ``roles`` (tasks x N: 0 initiator, 1 follower, 2
+    free-rider), ``role_counts`` and ``role_percent`` (N x 3).
+    ``literal=True`` uses the literal reading of the thesis (N exponential
+    decision times) instead of the fast sampler: same law, other stream use.
+    """
+    sched = schedule(n, threshold, threshold_frac, segments)
+    init = None if initial is None else [float(s) for s in initial]
+    out: Dict[str, Any] = _shoal.obstacle_evolve(
+        n, lam, sched, tasks, _opts(seed=seed, run=run, beta=beta, initial=init, literal=literal)
+    )
+    return out
+
+
+def run(
+    n: int = 10,
+    lam: float = 0.9,
+    threshold: Optional[float] = None,
+    *,
+    threshold_frac: Optional[float] = None,
+    segments: Optional[Sequence[Tuple[int, float]]] = None,
+    tasks: int = 10_000,
+    runs: int = 100,
+    seed: int = 0,
+    beta: float = BETA,
+    initial: Optional[Sequence[float]] = None,
+    threads: Optional[int] = None,
+) -> Dict[str, Any]:
+    """Means over ``runs`` evolutions of one point: ``n_c``, ``n_b``,
+    ``n_c_frac``, ``n_b_frac``, ``mean_s``, ``success_rate`` and their 95 %
+    confidence half-widths over runs in ``ci95``."""
+    sched = schedule(n, threshold, threshold_frac, segments)
+    init = None if initial is None else [float(s) for s in initial]
+    out: Dict[str, Any] = _shoal.obstacle_run(
+        n, lam, sched, tasks, runs, _opts(seed=seed, beta=beta, initial=init, threads=threads)
+    )
+    return out
+
+
+def sweep(
+    ns: Sequence[int] = SWEEP_N,
+    lambdas: Sequence[float] = SWEEP_LAMBDAS,
+    threshold_fracs: Sequence[float] = SWEEP_THRESHOLD_FRACS,
+    *,
+    tasks: int = 10_000,
+    runs: int = 100,
+    seed: int = 0,
+    beta: float = BETA,
+    threads: Optional[int] = None,
+) -> Dict[str, Any]:
+    """The statistical sweep of section 6.4.2 over N x lambda x T/N.
+
+    Every quantity (``n_c``, ``n_b``, ``n_c_frac``, ``n_b_frac``,
+    ``mean_s``, ``success_rate`` and ``<name>_ci95``) is an array of shape
+    ``(len(ns), len(lambdas), len(threshold_fracs))``; ``wall_seconds`` and
+    ``total_tasks`` describe the run. The defaults are the thesis's sweep
+    (1.08e9 tasks).
+    """
+    raw: Dict[str, Any] = _shoal.obstacle_sweep(
+        [int(n) for n in ns],
+        [float(x) for x in lambdas],
+        [float(x) for x in threshold_fracs],
+        tasks,
+        runs,
+        _opts(seed=seed, beta=beta, threads=threads),
+    )
+    shape = (len(ns), len(lambdas), len(threshold_fracs))
+    out: Dict[str, Any] = {}
+    for k, v in raw.items():
+        out[k] = v.reshape(shape) if isinstance(v, np.ndarray) else v
+    out["ns"] = np.asarray(ns)
+    out["lambdas"] = np.asarray(lambdas, dtype=np.float64)
+    out["threshold_fracs"] = np.asarray(threshold_fracs, dtype=np.float64)
+    return out
+
+
+def fixed_tasks() -> List[Dict[str, Any]]:
+    """Settings of Figs. 6.13-6.18: N = 10, T/N in {0.1, 0.4, 0.9}, lambda in {0.4, 0.9}."""
+    figs = iter(["6.13", "6.14", "6.15", "6.16", "6.17", "6.18"])
+    return [
+        {"figure": next(figs), "n": 10, "lam": lam, "threshold": tf * 10, "tasks": 10_000}
+        for tf in (0.1, 0.4, 0.9)
+        for lam in (0.4, 0.9)
+    ]
+
+
+def changed_tasks() -> List[Dict[str, Any]]:
+    """Settings of Figs. 6.35-6.37: N = 10, the changed schedule, lambda in {0.1, 0.4, 0.9}."""
+    return [
+        {"figure": f, "n": 10, "lam": lam, "segments": changed_schedule(10), "tasks": 10_000}
+        for f, lam in (("6.35", 0.1), ("6.36", 0.4), ("6.37", 0.9))
+    ]
+
+
+def table_6_1() -> List[Tuple[str, List[float], List[float]]]:
+    """Table 6.1: ``(label, n_c, success rates)`` of obstacles 1-3."""
+    rows: List[Tuple[str, List[float], List[float]]] = _shoal.obstacle_table_6_1()
+    return rows
+
+
+def parse_table(text: str) -> List[Tuple[str, List[float], List[float]]]:
+    """Parses a table laid out as Table 6.1 (``label,n_C...`` header, rates as fractions or ``57%``)."""
+    rows: List[Tuple[str, List[float], List[float]]] = _shoal.obstacle_parse_table(text)
+    return rows
+
+
+def fit(n_c: Sequence[float], rates: Sequence[float], beta: float = BETA, label: str = "") -> Dict[str, Any]:
+    """Least-squares T of eq. (6.2) at fixed beta: ``T``, ``sse``, ``r2``, ``rmse`` (section 6.3.2)."""
+    out: Dict[str, Any] = _shoal.obstacle_fit([float(x) for x in n_c], [float(r) for r in rates], beta, label)
+    return out
+
+
+def fit_table(
+    tables: Optional[List[Tuple[str, List[float], List[float]]]] = None, beta: float = BETA
+) -> List[Dict[str, Any]]:
+    """Table 6.2: the fit of every obstacle (default Table 6.1)."""
+    rows = table_6_1() if tables is None else tables
+    return [fit(n, r, beta, label) for label, n, r in rows]
+
+
+def experimental_setting(runs: int = 1000, seed: int = 0, beta: float = BETA) -> List[Dict[str, Any]]:
+    """The model's counterpart of Table 6.3: N = 2..5, lambda = 0.9, 100
+    tasks, T from the fit of Table 6.1; each entry holds the model's means
+    (over ``runs``) and the thesis's measured values."""
+    ts = [f["T"] for f in fit_table(beta=beta)]
+    out = []
+    for point, (n, ob, nc, nb, sr) in enumerate(TABLE_6_3):
+        r = run(n, 0.9, ts[ob - 1], tasks=100, runs=runs, seed=seed + point, beta=beta)
+        r.update({"obstacle": ob, "thesis": {"n_c": nc, "n_b": nb, "success_rate": sr}})
+        out.append(r)
+    return out
+
+
+def goodness_vs_beta(
+    betas: Sequence[float], tables: Optional[List[Tuple[str, List[float], List[float]]]] = None
+) -> Dict[str, npt.NDArray[np.float64]]:
+    """Goodness of fit as a function of beta: arrays ``T``, ``sse``, ``rmse``, ``r2`` of shape (len(betas), obstacles)."""
+    rows = table_6_1() if tables is None else tables
+    fits = [fit_table(rows, b) for b in betas]
+    return {
+        "beta": np.asarray(betas, dtype=np.float64),
+        **{k: np.array([[f[k] for f in fb] for fb in fits]) for k in ("T", "sse", "rmse", "r2")},
+    }
+
+
+def min_acceptable_beta(
+    rmse_max: float = 1e-3,
+    lo: float = 1.0,
+    hi: float = 50.0,
+    tables: Optional[List[Tuple[str, List[float], List[float]]]] = None,
+) -> Optional[float]:
+    """Smallest beta in [lo, hi] from which the worst RMSE stays below ``rmse_max`` (thesis: about 9)."""
+    rows = table_6_1() if tables is None else tables
+    b: Optional[float] = _shoal.obstacle_min_acceptable_beta(rows, rmse_max, lo, hi)
+    return b

@@ -1,0 +1,274 @@
+"""shoal.link: the radio protocol between the host and robotic fish.
+
+The thesis's fish (Wang 2014, sections 2.1-2.2) talk to the host through a
+duplex wireless serial module; this is the wire protocol, byte by byte in
+``docs/link-protocol.md``. Packets are dicts in SI units::
+
+    {"seq": 7, "src": 0, "dst": 3, "flags": 0,
+     "message": {"type": "set_gait", "nu": 1.5, "x": -0.3}}
+
+- :func:`encode` / :func:`decode`: one frame to and from bytes (or hex).
+- :class:`Decoder`: streaming decoder (any chunking, resynchronizes, counts drops).
+- :func:`budget`: maximum phase-broadcast rate per fish for a baud rate.
+- :class:`RobotLink`: open a serial link to a robot (or a virtual robot on a
+  pseudo-terminal), send commands, iterate telemetry.
+- :func:`simulate`: host and virtual robots on the simulated radio, optionally
+  logged to an MCAP file that Foxglove and the ``mcap`` package read.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
+
+from . import _shoal
+from .errors import ParameterError
+
+Decoder = _shoal.LinkDecoder
+"""Streaming decoder: ``Decoder().feed(data) -> list of packet dicts``, ``.stats()``."""
+
+MESSAGE_TYPES = (
+    "heartbeat",
+    "ack",
+    "timesync",
+    "set_gait",
+    "set_cpg",
+    "phase",
+    "feedback",
+    "stop",
+)
+
+
+def encode(
+    message: Union[str, Dict[str, Any]],
+    *,
+    seq: int = 0,
+    src: int = 0,
+    dst: int = 255,
+    flags: int = 0,
+    **fields: Any,
+) -> bytes:
+    """Encode one packet to wire bytes.
+
+    ``message`` is either a message type name with its fields as keywords
+    (``encode("set_gait", nu=1.5, x=-0.3, dst=3, seq=7)``), a message dict
+    (``{"type": "stop"}``) or a full packet dict with a ``"message"`` key.
+    Out-of-range values raise :class:`~shoal.errors.ParameterError`.
+    """
+    if isinstance(message, str):
+        packet: Dict[str, Any] = {
+            "seq": seq,
+            "src": src,
+            "dst": dst,
+            "flags": flags,
+            "message": {"type": message, **fields},
+        }
+    elif "message" in message:
+        if fields:
+            raise ParameterError("extra fields given with a full packet dict")
+        packet = dict(message)
+    else:
+        packet = {
+            "seq": seq,
+            "src": src,
+            "dst": dst,
+            "flags": flags,
+            "message": {**message, **fields},
+        }
+    return bytes(_shoal.link_encode(packet))
+
+
+def _bytes(data: Union[bytes, bytearray, memoryview, str]) -> bytes:
+    if isinstance(data, str):
+        text = data.strip().lower()
+        if text.startswith("0x"):
+            text = text[2:]
+        cleaned = "".join(c for c in text if c not in " \t\n:-")
+        try:
+            return bytes.fromhex(cleaned)
+        except ValueError as e:
+            raise ParameterError(f"invalid hex string: {e}") from None
+    return bytes(data)
+
+
+def decode(data: Union[bytes, bytearray, memoryview, str]) -> Dict[str, Any]:
+    """Decode exactly one frame (bytes or a hex string) into a packet dict.
+
+    A corrupted, truncated or malformed frame raises
+    :class:`~shoal.errors.DecodeError` with the reason.
+    """
+    return dict(_shoal.link_decode(_bytes(data)))
+
+
+def message_specs() -> List[Dict[str, Any]]:
+    """The message table: id, name, payload and wire length, CRC_EXTRA."""
+    return list(_shoal.link_message_specs())
+
+
+def budget(
+    baud: int, fish: int, utilization: float = 1.0, heartbeat_hz: float = 1.0
+) -> Dict[str, Any]:
+    """Phase-broadcast budget of a shared 8N1 channel (``max_phase_hz`` per fish)."""
+    return dict(_shoal.link_budget(baud, fish, utilization, heartbeat_hz))
+
+
+def simulate(
+    fish: int,
+    duration: float,
+    seed: int = 1,
+    schedule: Sequence[Tuple[float, float, float]] = ((0.5, 1.0, 0.0),),
+    *,
+    baud: int = 9600,
+    loss: float = 0.0,
+    ber: float = 0.0,
+    latency_ms: float = 0.0,
+    host_silent_after: Optional[float] = None,
+    feedback_hz: float = 10.0,
+    phase_hz: float = 4.0,
+    mcap_path: Optional[str] = None,
+) -> Dict[str, Any]:
+    """Run a host and ``fish`` virtual robots on the simulated radio.
+
+    ``schedule`` lists ``(t_s, nu, x)`` gait commands sent to every robot.
+    Deterministic for a given ``seed``. With ``mcap_path`` the run is logged
+    (``/link/rx``, ``/fish_k/telemetry``, ``/events``).
+    """
+    return dict(
+        _shoal.link_simulate(
+            fish,
+            duration,
+            seed,
+            [(float(s[0]), float(s[1]), float(s[2])) for s in schedule],
+            baud,
+            loss,
+            ber,
+            latency_ms,
+            host_silent_after,
+            feedback_hz,
+            phase_hz,
+            mcap_path,
+        )
+    )
+
+
+class RobotLink:
+    """A host-side link to one robot.
+
+    ``RobotLink.open("/dev/ttyUSB0", robot=3)`` opens a serial port;
+    ``RobotLink.virtual(robot=3)`` starts a virtual robot (firmware and CPG)
+    on a pseudo-terminal pair. Commands wait for the robot's ACK (retrying);
+    :meth:`telemetry` iterates FEEDBACK dicts. Call :meth:`pump` (or iterate)
+    regularly: a silent host makes the robot fall back to its safe state.
+    """
+
+    def __init__(self, host: Any, robot: int) -> None:
+        self._host = host
+        self.robot = robot
+
+    @classmethod
+    def open(
+        cls, port: str, robot: int = 1, baud: int = 115200, host_id: int = 0, **session: int
+    ) -> "RobotLink":
+        """Open a serial port (8N1)."""
+        return cls(_shoal.LinkHost(port, baud, host_id, **session), robot)
+
+    @classmethod
+    def virtual(cls, robot: int = 1, **options: Any) -> "RobotLink":
+        """Start a virtual robot on a pseudo-terminal pair and connect to it."""
+        return cls(_shoal.LinkHost.virtual_robot(robot, **options), robot)
+
+    def set_gait(self, nu: float, x: float = 0.0) -> None:
+        """SET_GAIT: frequency nu (Hz) and direction offset X (rad)."""
+        self._host.set_gait(self.robot, nu, x)
+
+    def set_cpg(
+        self,
+        nu: float,
+        r: Sequence[float],
+        bias: Sequence[float],
+        x: Sequence[float] = (0.0, 0.0, 0.0),
+    ) -> None:
+        """SET_CPG: nu, amplitudes R1..R3, biases phi12, phi13, offsets X1..X3."""
+        self._host.set_cpg(self.robot, nu, list(r), list(bias), list(x))
+
+    def stop(self) -> None:
+        """STOP."""
+        self._host.stop(self.robot)
+
+    def timesync(self, timeout: float = 5.0) -> Tuple[float, float]:
+        """Round trip and clock offset (robot minus host), in ms."""
+        return tuple(self._host.timesync(self.robot, timeout))  # type: ignore[return-value]
+
+    def pump(self, timeout: float = 0.05) -> None:
+        """Send heartbeats and retries, read for at most ``timeout`` s."""
+        self._host.pump(timeout)
+
+    def recv(self, timeout: float = 1.0) -> Optional[Dict[str, Any]]:
+        """The next packet (any type) or None."""
+        p = self._host.recv(timeout)
+        return None if p is None else dict(p)
+
+    def telemetry(
+        self, duration: Optional[float] = None, timeout: float = 5.0
+    ) -> Iterator[Dict[str, Any]]:
+        """Iterate FEEDBACK messages of this robot (message dicts with ``t_ms``,
+        ``phase``, ``nu``, ``x``, ``theta``, ``mode``), for ``duration`` seconds
+        (forever if None); stops if nothing arrives for ``timeout`` seconds."""
+        end = None if duration is None else time.monotonic() + duration
+        last = time.monotonic()
+        while end is None or time.monotonic() < end:
+            p = self._host.recv(0.1)
+            now = time.monotonic()
+            if p is None:
+                if now - last > timeout:
+                    return
+                continue
+            if p["src"] == self.robot and p["message"]["type"] == "feedback":
+                last = now
+                yield dict(p["message"])
+
+    def events(self) -> List[Dict[str, Any]]:
+        """Session events so far (link up/lost, acks, time sync)."""
+        return list(self._host.events())
+
+    @property
+    def link_up(self) -> bool:
+        """Whether the robot is heard."""
+        return bool(self._host.link_up(self.robot))
+
+    def decoder_stats(self) -> Dict[str, Any]:
+        """The host decoder's counters."""
+        return dict(self._host.decoder_stats())
+
+    def robot_status(self) -> Optional[Dict[str, Any]]:
+        """A virtual robot's status (mode, measured nu, theta ...), else None."""
+        s = self._host.robot_status()
+        return None if s is None else dict(s)
+
+    def close(self) -> None:
+        """Close the port (as if the host died); a virtual robot keeps running."""
+        self._host.close()
+
+    def stop_robot(self) -> Optional[Dict[str, Any]]:
+        """Stop a virtual robot's thread; returns its final status."""
+        s = self._host.stop_robot()
+        return None if s is None else dict(s)
+
+    def __enter__(self) -> "RobotLink":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+        self.stop_robot()
+
+
+__all__ = [
+    "Decoder",
+    "MESSAGE_TYPES",
+    "RobotLink",
+    "budget",
+    "decode",
+    "encode",
+    "message_specs",
+    "simulate",
+]

@@ -1,0 +1,395 @@
+//! Bindings of the chapter-6 obstacle game (`shoal_games::obstacle`):
+//! evolutions with full records, runs and sweeps (GIL released,
+//! interruptible with Ctrl-C), and the threshold fit of section 6.3.2.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+
+use numpy::{PyArray1, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use shoal_games::GamesError;
+use shoal_games::obstacle::evolution::{Evolution, ThresholdSchedule, Trace};
+use shoal_games::obstacle::fit::{self, FitResult, SuccessTable};
+use shoal_games::obstacle::montecarlo::{
+    self, Control, PointResult, Quantities, SweepResult, unit_rng,
+};
+use shoal_games::obstacle::task;
+
+use crate::errors::{self, Kind};
+
+/// Maps a shoal-games error onto the `shoal.errors` hierarchy.
+fn err(e: GamesError) -> PyErr {
+    match e {
+        GamesError::MalformedSchedule(_) | GamesError::MalformedTable(_) => {
+            errors::error(Kind::Parse, e.to_string())
+        }
+        GamesError::Cancelled => pyo3::exceptions::PyKeyboardInterrupt::new_err("cancelled"),
+        other => errors::parameter(other.to_string()),
+    }
+}
+
+/// The optional keyword settings shared by the run functions, read from an
+/// `options` dict: `seed`, `run`, `beta`, `initial`, `literal`, `threads`.
+struct Options {
+    seed: u64,
+    run: u64,
+    beta: f64,
+    initial: Option<Vec<f64>>,
+    literal: bool,
+    threads: Option<usize>,
+}
+
+impl Options {
+    fn from(dict: Option<Bound<'_, PyDict>>, allowed: &[&str]) -> PyResult<Self> {
+        let mut o = Options {
+            seed: 0,
+            run: 0,
+            beta: task::THESIS_BETA,
+            initial: None,
+            literal: false,
+            threads: None,
+        };
+        let Some(d) = dict else { return Ok(o) };
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            if !allowed.contains(&key.as_str()) {
+                return Err(errors::parameter(format!(
+                    "unknown option `{key}` (allowed: {})",
+                    allowed.join(", ")
+                )));
+            }
+            let bad = |_| errors::parameter(format!("option `{key}` has the wrong type"));
+            match key.as_str() {
+                "seed" => o.seed = v.extract().map_err(bad)?,
+                "run" => o.run = v.extract().map_err(bad)?,
+                "beta" => o.beta = v.extract().map_err(bad)?,
+                "initial" => o.initial = v.extract().map_err(bad)?,
+                "literal" => o.literal = v.extract().map_err(bad)?,
+                "threads" => o.threads = v.extract().map_err(bad)?,
+                _ => {}
+            }
+        }
+        Ok(o)
+    }
+}
+
+fn evolution(
+    n: usize,
+    lam: f64,
+    schedule: Vec<(u64, f64)>,
+    tasks: u64,
+    beta: f64,
+    initial: Option<Vec<f64>>,
+) -> PyResult<Evolution> {
+    let schedule = ThresholdSchedule::new(schedule).map_err(err)?;
+    let mut ev = Evolution::new(n, lam, schedule.threshold_at(1), tasks)
+        .and_then(|e| e.with_schedule(schedule))
+        .and_then(|e| e.with_beta(beta))
+        .map_err(err)?;
+    if let Some(s) = initial {
+        ev = ev.with_initial(s).map_err(err)?;
+    }
+    Ok(ev)
+}
+
+/// Runs a sweep with the GIL released; Ctrl-C cancels the remaining units
+/// and raises KeyboardInterrupt.
+fn sweep_interruptible(
+    py: Python<'_>,
+    points: &[Evolution],
+    runs: u64,
+    seed: u64,
+    threads: Option<usize>,
+) -> PyResult<SweepResult> {
+    let cancel = AtomicBool::new(false);
+    let mut signal: Option<PyErr> = None;
+    let result = py.detach(|| {
+        std::thread::scope(|s| {
+            let handle = s.spawn(|| {
+                montecarlo::run_sweep(
+                    points,
+                    runs,
+                    seed,
+                    Control {
+                        progress: None,
+                        cancel: Some(&cancel),
+                        threads,
+                    },
+                )
+            });
+            while !handle.is_finished() {
+                std::thread::sleep(Duration::from_millis(20));
+                if signal.is_none()
+                    && let Err(e) = Python::attach(|py| py.check_signals())
+                {
+                    signal = Some(e);
+                    cancel.store(true, Ordering::Relaxed);
+                }
+            }
+            handle.join()
+        })
+    });
+    if let Some(e) = signal {
+        return Err(e);
+    }
+    match result {
+        Ok(r) => r.map_err(err),
+        Err(_) => Err(errors::parameter("the sweep worker panicked")),
+    }
+}
+
+/// f(n_C, T) of eq. (6.2).
+#[pyfunction]
+#[pyo3(signature = (n_c, threshold, beta=10.0))]
+fn obstacle_success_probability(n_c: f64, threshold: f64, beta: f64) -> PyResult<f64> {
+    task::check_beta(beta).map_err(err)?;
+    if !(n_c.is_finite() && threshold.is_finite()) {
+        return Err(errors::parameter("n_c and threshold must be finite"));
+    }
+    Ok(task::success_probability(n_c, threshold, beta))
+}
+
+fn trace_dict<'py>(py: Python<'py>, tr: Trace) -> PyResult<Bound<'py, PyDict>> {
+    let n = tr.n;
+    let k = tr.tasks();
+    let d = PyDict::new(py);
+    let pct = tr.role_percentages();
+    d.set_item(
+        "role_percent",
+        PyArray1::from_vec(py, pct.concat()).reshape([n, 3])?,
+    )?;
+    let counts: Vec<u64> = tr.role_counts.iter().flatten().copied().collect();
+    d.set_item(
+        "role_counts",
+        PyArray1::from_vec(py, counts).reshape([n, 3])?,
+    )?;
+    d.set_item(
+        "personalities",
+        PyArray1::from_vec(py, tr.personalities).reshape([k, n])?,
+    )?;
+    d.set_item("roles", PyArray1::from_vec(py, tr.roles).reshape([k, n])?)?;
+    d.set_item("initiator", PyArray1::from_vec(py, tr.initiator))?;
+    d.set_item("n_c", PyArray1::from_vec(py, tr.n_c))?;
+    d.set_item("n_b", PyArray1::from_vec(py, tr.n_b))?;
+    d.set_item("success", PyArray1::from_vec(py, tr.success))?;
+    d.set_item("threshold", PyArray1::from_vec(py, tr.threshold))?;
+    Ok(d)
+}
+
+/// One evolution with full per-task records: run `run` of a one-point
+/// sweep with master seed `seed`, or the literal engine if `literal`
+/// (options: seed, run, beta, initial, literal).
+#[pyfunction]
+#[pyo3(signature = (n, lam, schedule, tasks, options=None))]
+fn obstacle_evolve<'py>(
+    py: Python<'py>,
+    n: usize,
+    lam: f64,
+    schedule: Vec<(u64, f64)>,
+    tasks: u64,
+    options: Option<Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let o = Options::from(options, &["seed", "run", "beta", "initial", "literal"])?;
+    let ev = evolution(n, lam, schedule, tasks, o.beta, o.initial)?;
+    let (seed, run, literal) = (o.seed, o.run, o.literal);
+    let tr = py.detach(|| {
+        let mut rng = unit_rng(seed, 0, run);
+        let mut tr = Trace::with_capacity(ev.n(), ev.tasks() as usize);
+        if literal {
+            ev.run_literal(&mut rng, &mut tr);
+        } else {
+            ev.run(&mut rng, &mut tr);
+        }
+        tr
+    });
+    trace_dict(py, tr)
+}
+
+fn quantities_dict<'py>(py: Python<'py>, q: &Quantities) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("n_c", q.n_c)?;
+    d.set_item("n_b", q.n_b)?;
+    d.set_item("n_c_frac", q.n_c_frac)?;
+    d.set_item("n_b_frac", q.n_b_frac)?;
+    d.set_item("mean_s", q.mean_s)?;
+    d.set_item("success_rate", q.success_rate)?;
+    Ok(d)
+}
+
+fn point_dict<'py>(py: Python<'py>, p: &PointResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = quantities_dict(py, &p.mean)?;
+    d.set_item("ci95", quantities_dict(py, &p.ci95)?)?;
+    d.set_item("n", p.n)?;
+    d.set_item("lambda", p.lambda)?;
+    d.set_item("threshold", p.threshold)?;
+    d.set_item("threshold_frac", p.threshold_frac)?;
+    d.set_item("beta", p.beta)?;
+    d.set_item("tasks", p.tasks)?;
+    d.set_item("runs", p.runs)?;
+    Ok(d)
+}
+
+/// Means over `runs` independent evolutions of one point, with 95 %
+/// confidence half-widths over runs (options: seed, beta, initial,
+/// threads).
+#[pyfunction]
+#[pyo3(signature = (n, lam, schedule, tasks, runs, options=None))]
+fn obstacle_run<'py>(
+    py: Python<'py>,
+    n: usize,
+    lam: f64,
+    schedule: Vec<(u64, f64)>,
+    tasks: u64,
+    runs: u64,
+    options: Option<Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let o = Options::from(options, &["seed", "beta", "initial", "threads"])?;
+    let ev = evolution(n, lam, schedule, tasks, o.beta, o.initial)?;
+    let r = sweep_interruptible(py, std::slice::from_ref(&ev), runs, o.seed, o.threads)?;
+    let d = point_dict(py, &r.points[0])?;
+    d.set_item("seed", o.seed)?;
+    d.set_item("wall_seconds", r.wall_seconds)?;
+    Ok(d)
+}
+
+/// The grid sweep N x lambda x T/N (section 6.4.2): 1-D arrays over the
+/// points in grid order (N outermost, then lambda, then T/N); options:
+/// seed, beta, threads.
+#[pyfunction]
+#[pyo3(signature = (ns, lambdas, threshold_fracs, tasks, runs, options=None))]
+fn obstacle_sweep<'py>(
+    py: Python<'py>,
+    ns: Vec<usize>,
+    lambdas: Vec<f64>,
+    threshold_fracs: Vec<f64>,
+    tasks: u64,
+    runs: u64,
+    options: Option<Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let o = Options::from(options, &["seed", "beta", "threads"])?;
+    let (seed, beta, threads) = (o.seed, o.beta, o.threads);
+    let points = montecarlo::grid(&ns, &lambdas, &threshold_fracs, tasks, beta).map_err(err)?;
+    let r = sweep_interruptible(py, &points, runs, seed, threads)?;
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&PointResult) -> f64| -> Vec<f64> { r.points.iter().map(f).collect() };
+    d.set_item(
+        "n",
+        PyArray1::from_vec(py, r.points.iter().map(|p| p.n as u64).collect()),
+    )?;
+    d.set_item("lambda", PyArray1::from_vec(py, col(&|p| p.lambda)))?;
+    d.set_item("threshold", PyArray1::from_vec(py, col(&|p| p.threshold)))?;
+    d.set_item(
+        "threshold_frac",
+        PyArray1::from_vec(py, col(&|p| p.threshold_frac)),
+    )?;
+    let names: [(&str, Pick); 6] = [
+        ("n_c", |q| q.n_c),
+        ("n_b", |q| q.n_b),
+        ("n_c_frac", |q| q.n_c_frac),
+        ("n_b_frac", |q| q.n_b_frac),
+        ("mean_s", |q| q.mean_s),
+        ("success_rate", |q| q.success_rate),
+    ];
+    for (name, f) in names {
+        d.set_item(name, PyArray1::from_vec(py, col(&|p| f(&p.mean))))?;
+        d.set_item(
+            format!("{name}_ci95"),
+            PyArray1::from_vec(py, col(&|p| f(&p.ci95))),
+        )?;
+    }
+    d.set_item("tasks", tasks)?;
+    d.set_item("runs", runs)?;
+    d.set_item("seed", seed)?;
+    d.set_item("beta", beta)?;
+    d.set_item("total_tasks", r.total_tasks)?;
+    d.set_item("wall_seconds", r.wall_seconds)?;
+    d.set_item("threads", r.threads)?;
+    Ok(d)
+}
+
+fn fit_dict<'py>(py: Python<'py>, f: &FitResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("label", &f.label)?;
+    d.set_item("beta", f.beta)?;
+    d.set_item("T", f.t)?;
+    d.set_item("sse", f.sse)?;
+    d.set_item("r2", f.r2)?;
+    d.set_item("rmse", f.rmse)?;
+    Ok(d)
+}
+
+/// Picks one quantity out of a [`Quantities`].
+type Pick = fn(&Quantities) -> f64;
+
+type TableRow = (String, Vec<f64>, Vec<f64>);
+
+fn rows(tables: Vec<SuccessTable>) -> Vec<TableRow> {
+    tables
+        .into_iter()
+        .map(|t| (t.label, t.n_c, t.rate))
+        .collect()
+}
+
+fn tables_from(rows: Vec<TableRow>) -> PyResult<Vec<SuccessTable>> {
+    rows.into_iter()
+        .map(|(l, n, r)| SuccessTable::new(l, n, r).map_err(err))
+        .collect()
+}
+
+/// Least-squares fit of T in eq. (6.2) at fixed beta (section 6.3.2).
+#[pyfunction]
+#[pyo3(signature = (n_c, rates, beta=10.0, label=String::new()))]
+fn obstacle_fit<'py>(
+    py: Python<'py>,
+    n_c: Vec<f64>,
+    rates: Vec<f64>,
+    beta: f64,
+    label: String,
+) -> PyResult<Bound<'py, PyDict>> {
+    let t = SuccessTable::new(label, n_c, rates).map_err(err)?;
+    fit_dict(py, &fit::fit_threshold(&t, beta).map_err(err)?)
+}
+
+/// Table 6.1 as `(label, n_c, rates)` rows.
+#[pyfunction]
+fn obstacle_table_6_1() -> Vec<TableRow> {
+    rows(fit::table_6_1())
+}
+
+/// Parses a success-rate table laid out as Table 6.1 into rows.
+#[pyfunction]
+fn obstacle_parse_table(text: &str) -> PyResult<Vec<TableRow>> {
+    Ok(rows(fit::parse_table(text).map_err(err)?))
+}
+
+/// The smallest beta in [lo, hi] from which the worst RMSE of the fits is
+/// below `rmse_max` (None if never in the range).
+#[pyfunction]
+#[pyo3(signature = (tables, rmse_max=1e-3, lo=1.0, hi=50.0))]
+fn obstacle_min_acceptable_beta(
+    tables: Vec<TableRow>,
+    rmse_max: f64,
+    lo: f64,
+    hi: f64,
+) -> PyResult<Option<f64>> {
+    if !(lo > 0.0 && hi >= lo && hi.is_finite() && rmse_max > 0.0) {
+        return Err(errors::parameter(
+            "need 0 < lo <= hi < inf and rmse_max > 0",
+        ));
+    }
+    fit::min_acceptable_beta(&tables_from(tables)?, rmse_max, lo, hi).map_err(err)
+}
+
+/// Registers the chapter-6 names.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(obstacle_success_probability, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_evolve, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_run, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_fit, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_table_6_1, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_parse_table, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_min_acceptable_beta, m)?)?;
+    Ok(())
+}

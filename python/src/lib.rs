@@ -1,0 +1,26 @@
+//! The native module `shoal._shoal`: thin pyo3 wrappers over the core crates.
+//!
+//! Every function here converts at the edge (numpy arrays in and out, core
+//! errors into the `shoal.errors` hierarchy) and holds no logic of its own.
+//! The module is flat; the public Python API lives in `python/shoal/*.py`.
+
+use pyo3::prelude::*;
+
+mod cpg;
+pub mod errors;
+mod formation;
+mod games5;
+mod games6;
+mod link;
+
+/// Registers every class and function of the native module.
+#[pymodule]
+fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    cpg::register(m)?;
+    formation::register(m)?;
+    games5::register(m)?;
+    games6::register(m)?;
+    link::register(m)?;
+    Ok(())
+}

@@ -1,0 +1,574 @@
+//! Bindings of shoal-link (the radio protocol, thesis §2.1-2.2): encode and
+//! decode frames, a streaming decoder, the bandwidth budget, a simulated link
+//! (optionally logged to MCAP) and a host that talks to a robot over a serial
+//! port or to a virtual robot on a pseudo-terminal pair.
+//!
+//! Packets cross the boundary as dicts (the JSON form of
+//! `shoal_link::json`), converted through Python's `json` module.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use pyo3::prelude::*;
+use pyo3::types::PyBytes;
+use serde_json::{Value, json};
+
+use shoal_link::host::Host;
+use shoal_link::json::{packet_from_json, packet_to_json};
+use shoal_link::mcap_log::McapLogger;
+use shoal_link::robot::{RobotConfig, RobotStatus, run_robot};
+use shoal_link::session::{Event, SessionConfig};
+use shoal_link::simulate::{GaitStep, SimLinkConfig, simulate_link};
+use shoal_link::transport::SerialTransport;
+use shoal_link::{BudgetConfig, Decoder, DecoderStats, Error, MAX_WIRE, Mode, Packet, SPECS};
+
+use crate::errors::{self, Kind};
+
+/// Converts a link error into the `shoal.errors` hierarchy: frame errors are
+/// `DecodeError`, I/O and time-outs `LinkError`, the rest `ParameterError`.
+fn err(e: Error) -> PyErr {
+    match e {
+        Error::Io { .. } | Error::Timeout(_) | Error::Rejected(_) | Error::Mcap(_) => {
+            errors::error(Kind::Link, e.to_string())
+        }
+        Error::Cobs
+        | Error::TooLong { .. }
+        | Error::TooShort { .. }
+        | Error::BadVersion(_)
+        | Error::UnknownMessage(_)
+        | Error::BadLength { .. }
+        | Error::Crc { .. }
+        | Error::BadPayload { .. }
+        | Error::TrailingBytes
+        | Error::Incomplete => errors::error(Kind::Decode, e.to_string()),
+        _ => errors::parameter(e.to_string()),
+    }
+}
+
+fn to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (v.to_string(),))
+}
+
+fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
+    let text: String = obj
+        .py()
+        .import("json")?
+        .call_method1("dumps", (obj,))?
+        .extract()?;
+    serde_json::from_str(&text).map_err(|e| errors::parameter(e.to_string()))
+}
+
+fn stats_json(s: &DecoderStats) -> Value {
+    json!({"bytes": s.bytes, "frames": s.frames, "errors": s.errors(), "cobs": s.cobs,
+           "too_long": s.too_long, "too_short": s.too_short, "bad_version": s.bad_version,
+           "unknown_message": s.unknown_message, "bad_length": s.bad_length, "crc": s.crc,
+           "bad_payload": s.bad_payload})
+}
+
+fn status_json(s: &RobotStatus) -> Value {
+    json!({"t_ms": s.t_ms, "mode": s.mode.name(), "cmd_nu": s.cmd_nu, "cmd_x": s.cmd_x,
+           "nu": s.nu, "theta": s.theta, "r": s.r, "host_link_up": s.host_link_up,
+           "host_last_heard_ms": s.host_last_heard_ms, "commands": s.commands,
+           "decoder": stats_json(&s.decoder),
+           "transitions": s.transitions.iter().map(|(t, m)| json!([t, m.name()])).collect::<Vec<_>>()})
+}
+
+fn event_json(e: &Event) -> Value {
+    match e {
+        Event::LinkUp { peer } => json!({"event": "link_up", "peer": peer}),
+        Event::LinkLost { peer } => json!({"event": "link_lost", "peer": peer}),
+        Event::Acked {
+            peer,
+            msg_id,
+            seq,
+            result,
+            tries,
+        } => json!({"event": "acked",
+            "peer": peer, "msg_id": msg_id, "seq": seq, "result": result.name(), "tries": tries}),
+        Event::CommandFailed {
+            peer,
+            msg_id,
+            seq,
+            tries,
+        } => json!({"event": "command_failed",
+            "peer": peer, "msg_id": msg_id, "seq": seq, "tries": tries}),
+        Event::Superseded { peer, msg_id, seq } => json!({"event": "superseded",
+            "peer": peer, "msg_id": msg_id, "seq": seq}),
+        Event::TimeSync {
+            peer,
+            rtt_ms,
+            offset_ms,
+        } => json!({"event": "timesync",
+            "peer": peer, "rtt_ms": rtt_ms, "offset_ms": offset_ms}),
+    }
+}
+
+/// Encodes a packet dict (`{"seq", "src", "dst", "flags", "message": {"type", ...}}`,
+/// SI units) into its wire bytes (`0x00 | COBS(frame) | 0x00`).
+#[pyfunction]
+fn link_encode<'py>(py: Python<'py>, packet: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyBytes>> {
+    let p = packet_from_json(&from_py(packet)?).map_err(err)?;
+    let mut buf = [0u8; MAX_WIRE];
+    let n = p.encode(&mut buf).map_err(err)?;
+    Ok(PyBytes::new(py, &buf[..n]))
+}
+
+/// Decodes exactly one frame (delimiters optional) into a packet dict.
+#[pyfunction]
+fn link_decode<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyAny>> {
+    let p = Packet::decode_wire(data).map_err(err)?;
+    to_py(py, &packet_to_json(&p))
+}
+
+/// The message table: id, name, payload and wire length, CRC_EXTRA, definition.
+#[pyfunction]
+fn link_message_specs(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
+    let v: Vec<Value> = SPECS
+        .iter()
+        .map(|s| {
+            json!({"id": s.id, "name": s.name, "payload_len": s.len,
+                   "wire_len": shoal_link::frame::wire_len(s.len), "crc_extra": s.crc_extra,
+                   "definition": s.definition, "command": s.command})
+        })
+        .collect();
+    to_py(py, &Value::Array(v))
+}
+
+/// The phase-broadcast budget of a shared channel (8N1).
+#[pyfunction]
+#[pyo3(signature = (baud, fish, utilization = 1.0, heartbeat_hz = 1.0))]
+fn link_budget(
+    py: Python<'_>,
+    baud: u32,
+    fish: u32,
+    utilization: f64,
+    heartbeat_hz: f64,
+) -> PyResult<Bound<'_, PyAny>> {
+    let mut c = BudgetConfig::new(baud, fish);
+    c.utilization = utilization;
+    c.heartbeat_hz = heartbeat_hz;
+    let b = shoal_link::budget(&c).map_err(err)?;
+    to_py(
+        py,
+        &json!({"bytes_per_s": b.bytes_per_s, "phase_frame_bytes": b.phase_frame_bytes,
+                "heartbeat_frame_bytes": b.heartbeat_frame_bytes,
+                "heartbeat_bytes_per_s": b.heartbeat_bytes_per_s,
+                "phase_bytes_per_s": b.phase_bytes_per_s, "max_phase_hz": b.max_phase_hz,
+                "max_phase_hz_no_heartbeat": b.max_phase_hz_no_heartbeat}),
+    )
+}
+
+/// Runs a host and `fish` virtual robots on the simulated radio in simulated
+/// time; logs to an MCAP file if `mcap_path` is given. Returns a summary dict.
+#[pyfunction]
+#[pyo3(signature = (fish, duration, seed, schedule, baud = 9600, loss = 0.0, ber = 0.0,
+    latency_ms = 0.0, host_silent_after = None, feedback_hz = 10.0, phase_hz = 4.0, mcap_path = None))]
+#[allow(clippy::too_many_arguments)]
+fn link_simulate(
+    py: Python<'_>,
+    fish: usize,
+    duration: f64,
+    seed: u64,
+    schedule: Vec<(f64, f64, f64)>,
+    baud: u32,
+    loss: f64,
+    ber: f64,
+    latency_ms: f64,
+    host_silent_after: Option<f64>,
+    feedback_hz: f64,
+    phase_hz: f64,
+    mcap_path: Option<String>,
+) -> PyResult<Bound<'_, PyAny>> {
+    if !(latency_ms.is_finite() && latency_ms >= 0.0) {
+        return Err(errors::parameter(format!(
+            "latency_ms = {latency_ms} is invalid"
+        )));
+    }
+    let mut c = SimLinkConfig::new(fish, duration, seed);
+    c.radio.baud = baud;
+    c.radio.loss = loss;
+    c.radio.bit_error_rate = ber;
+    c.radio.latency_ns = (latency_ms * 1e6) as u64;
+    c.schedule = schedule
+        .into_iter()
+        .map(|(t_s, nu, x)| GaitStep { t_s, nu, x })
+        .collect();
+    c.host_silent_after_s = host_silent_after;
+    c.robot.feedback_hz = feedback_hz;
+    c.robot.phase_hz = phase_hz;
+    let r = py
+        .detach(|| -> Result<_, Error> {
+            match &mcap_path {
+                Some(p) => {
+                    let mut l = McapLogger::create(p)?;
+                    let r = simulate_link(&c, Some(&mut l))?;
+                    l.finish()?;
+                    Ok(r)
+                }
+                None => simulate_link::<std::io::Cursor<Vec<u8>>>(&c, None),
+            }
+        })
+        .map_err(err)?;
+    to_py(
+        py,
+        &json!({
+            "acked": r.acked, "failed": r.failed, "tries": r.tries, "feedback": r.feedback,
+            "phases": r.phases, "gaps": r.gaps, "host_decoder": stats_json(&r.host_decoder),
+            "radio": {"writes": r.radio.writes, "bytes_sent": r.radio.bytes_sent,
+                      "bytes_delivered": r.radio.bytes_delivered, "lost": r.radio.lost,
+                      "bits_flipped": r.radio.bits_flipped},
+            "robots": r.robots.iter().map(status_json).collect::<Vec<_>>(),
+            "events": r.host_events.iter().map(|(t, e)| { let mut v = event_json(e); v["t_ms"] = json!(t); v }).collect::<Vec<_>>(),
+            "samples": r.samples.iter().map(|s| json!([s.0, s.1, s.2, s.3])).collect::<Vec<_>>(),
+        }),
+    )
+}
+
+/// A streaming decoder: feed bytes in any chunking, get packet dicts back.
+#[pyclass(module = "shoal._shoal")]
+struct LinkDecoder {
+    inner: Mutex<Decoder>,
+}
+
+#[pymethods]
+impl LinkDecoder {
+    #[new]
+    fn new() -> Self {
+        LinkDecoder {
+            inner: Mutex::new(Decoder::new()),
+        }
+    }
+
+    /// Feeds bytes; returns the packets completed by them (drops are counted).
+    fn feed<'py>(&self, py: Python<'py>, data: &[u8]) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        let mut d = self
+            .inner
+            .lock()
+            .map_err(|_| errors::parameter("decoder poisoned"))?;
+        let packets: Vec<Value> = d.feed(data).flatten().map(|p| packet_to_json(&p)).collect();
+        packets.iter().map(|v| to_py(py, v)).collect()
+    }
+
+    /// The counters (frames, errors by kind, bytes).
+    fn stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let d = self
+            .inner
+            .lock()
+            .map_err(|_| errors::parameter("decoder poisoned"))?;
+        to_py(py, &stats_json(d.stats()))
+    }
+
+    /// Forgets a partial frame.
+    fn reset(&self) -> PyResult<()> {
+        let mut d = self
+            .inner
+            .lock()
+            .map_err(|_| errors::parameter("decoder poisoned"))?;
+        d.reset();
+        Ok(())
+    }
+}
+
+struct VirtualRobot {
+    stop: Arc<AtomicBool>,
+    status: Arc<Mutex<RobotStatus>>,
+    thread: Option<JoinHandle<Result<RobotStatus, Error>>>,
+}
+
+/// The host end of a serial link to robots (heartbeats, acknowledged and
+/// retried commands, telemetry). Every call pumps the port; call `pump` or
+/// `recv` regularly, or robots will see a silent host.
+#[pyclass(module = "shoal._shoal")]
+struct LinkHost {
+    host: Mutex<Option<Host<SerialTransport>>>,
+    robot: Mutex<Option<VirtualRobot>>,
+}
+
+fn host_config(
+    id: u8,
+    heartbeat_ms: u64,
+    link_timeout_ms: u64,
+    ack_timeout_ms: u64,
+    max_tries: u32,
+) -> SessionConfig {
+    let mut c = SessionConfig::new(id, Mode::Host);
+    c.heartbeat_ms = heartbeat_ms;
+    c.link_timeout_ms = link_timeout_ms;
+    c.ack_timeout_ms = ack_timeout_ms;
+    c.max_tries = max_tries;
+    c
+}
+
+fn secs(t: f64) -> PyResult<Duration> {
+    if !(0.0..1e6).contains(&t) {
+        return Err(errors::parameter(format!("timeout {t} s is invalid")));
+    }
+    Ok(Duration::from_secs_f64(t))
+}
+
+impl LinkHost {
+    fn with<R: Send>(
+        &self,
+        py: Python<'_>,
+        f: impl FnOnce(&mut Host<SerialTransport>) -> Result<R, Error> + Send,
+    ) -> PyResult<R> {
+        py.detach(|| {
+            let mut g = self
+                .host
+                .lock()
+                .map_err(|_| Error::Parameter("host poisoned".into()))?;
+            match g.as_mut() {
+                Some(h) => f(h),
+                None => Err(Error::Io {
+                    kind: std::io::ErrorKind::NotConnected,
+                    message: "the host is closed".into(),
+                }),
+            }
+        })
+        .map_err(err)
+    }
+}
+
+#[pymethods]
+impl LinkHost {
+    /// Opens a serial port (8N1) as host `id`.
+    #[new]
+    #[pyo3(signature = (port, baud = 115_200, id = 0, heartbeat_ms = 1000, link_timeout_ms = 4500,
+        ack_timeout_ms = 300, max_tries = 4))]
+    fn new(
+        port: &str,
+        baud: u32,
+        id: u8,
+        heartbeat_ms: u64,
+        link_timeout_ms: u64,
+        ack_timeout_ms: u64,
+        max_tries: u32,
+    ) -> PyResult<Self> {
+        let t = SerialTransport::open(port, baud, Duration::from_millis(100)).map_err(err)?;
+        let h = Host::with_config(
+            t,
+            host_config(id, heartbeat_ms, link_timeout_ms, ack_timeout_ms, max_tries),
+        )
+        .map_err(err)?;
+        Ok(LinkHost {
+            host: Mutex::new(Some(h)),
+            robot: Mutex::new(None),
+        })
+    }
+
+    /// A host connected through a pseudo-terminal pair to a virtual robot
+    /// (firmware + CPG) running in a background thread: for tests and demos.
+    #[staticmethod]
+    #[pyo3(signature = (robot_id = 1, heartbeat_ms = 200, link_timeout_ms = 3000,
+        ack_timeout_ms = 500, max_tries = 20, control_hz = 50.0, feedback_hz = 10.0, phase_hz = 4.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn virtual_robot(
+        robot_id: u8,
+        heartbeat_ms: u64,
+        link_timeout_ms: u64,
+        ack_timeout_ms: u64,
+        max_tries: u32,
+        control_hz: f64,
+        feedback_hz: f64,
+        phase_hz: f64,
+    ) -> PyResult<Self> {
+        if robot_id == 0 || robot_id == 255 {
+            return Err(errors::parameter(
+                "robot_id must be in 1..=254 (the host is 0)",
+            ));
+        }
+        let hcfg = host_config(0, heartbeat_ms, link_timeout_ms, ack_timeout_ms, max_tries);
+        hcfg.validate().map_err(err)?;
+        let mut rcfg = RobotConfig::new(robot_id);
+        rcfg.session.heartbeat_ms = heartbeat_ms;
+        rcfg.session.link_timeout_ms = link_timeout_ms;
+        rcfg.control_hz = control_hz;
+        rcfg.feedback_hz = feedback_hz;
+        rcfg.phase_hz = phase_hz;
+        // Validate before spawning.
+        shoal_link::robot::RobotFirmware::new(rcfg.clone()).map_err(err)?;
+        let (master, slave) = serialport::TTYPort::pair().map_err(|e| err(e.into()))?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let status = Arc::new(Mutex::new(RobotStatus::default()));
+        let thread = {
+            let (stop, status) = (stop.clone(), status.clone());
+            std::thread::spawn(move || {
+                run_robot(
+                    SerialTransport::from_port(Box::new(slave)),
+                    rcfg,
+                    stop,
+                    Some(status),
+                    |_, _| {},
+                )
+            })
+        };
+        let h =
+            Host::with_config(SerialTransport::from_port(Box::new(master)), hcfg).map_err(err)?;
+        Ok(LinkHost {
+            host: Mutex::new(Some(h)),
+            robot: Mutex::new(Some(VirtualRobot {
+                stop,
+                status,
+                thread: Some(thread),
+            })),
+        })
+    }
+
+    /// SET_GAIT (ν Hz, X rad) to `robot`, waiting for its ACK.
+    fn set_gait(&self, py: Python<'_>, robot: u8, nu: f64, x: f64) -> PyResult<()> {
+        self.with(py, |h| h.set_gait(robot, nu, x))
+    }
+
+    /// SET_CPG to `robot`, waiting for its ACK.
+    fn set_cpg(
+        &self,
+        py: Python<'_>,
+        robot: u8,
+        nu: f64,
+        r: [f64; 3],
+        bias: [f64; 2],
+        x: [f64; 3],
+    ) -> PyResult<()> {
+        self.with(py, |h| h.set_cpg(robot, nu, r, bias, x))
+    }
+
+    /// STOP to `robot`, waiting for its ACK.
+    fn stop(&self, py: Python<'_>, robot: u8) -> PyResult<()> {
+        self.with(py, |h| h.stop(robot))
+    }
+
+    /// Any command (a message dict) to `robot`, waiting for its ACK.
+    fn command(&self, py: Python<'_>, robot: u8, message: &Bound<'_, PyAny>) -> PyResult<()> {
+        let m = shoal_link::json::message_from_json(&from_py(message)?).map_err(err)?;
+        self.with(py, |h| h.command(robot, m))
+    }
+
+    /// Time sync: (round trip, offset robot minus host), both ms.
+    #[pyo3(signature = (robot, timeout = 5.0))]
+    fn timesync(&self, py: Python<'_>, robot: u8, timeout: f64) -> PyResult<(f64, f64)> {
+        let t = secs(timeout)?;
+        self.with(py, |h| h.timesync(robot, t))
+    }
+
+    /// Sends what is due and reads for at most `timeout` seconds.
+    #[pyo3(signature = (timeout = 0.05))]
+    fn pump(&self, py: Python<'_>, timeout: f64) -> PyResult<()> {
+        let t = secs(timeout)?;
+        self.with(py, |h| h.pump(t))
+    }
+
+    /// The next packet (dict) for the application, or None after `timeout` s.
+    #[pyo3(signature = (timeout = 1.0))]
+    fn recv<'py>(&self, py: Python<'py>, timeout: f64) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let t = secs(timeout)?;
+        let p = self.with(py, |h| h.recv(t))?;
+        p.map(|p| to_py(py, &packet_to_json(&p))).transpose()
+    }
+
+    /// Session events so far (link up/lost, acks, time sync) as dicts.
+    fn events<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyAny>>> {
+        let evs = self.with(py, |h| {
+            Ok(std::iter::from_fn(|| h.pop_event()).collect::<Vec<_>>())
+        })?;
+        evs.iter().map(|e| to_py(py, &event_json(e))).collect()
+    }
+
+    /// Whether `robot`'s link is up.
+    fn link_up(&self, py: Python<'_>, robot: u8) -> PyResult<bool> {
+        self.with(py, |h| Ok(h.session().link_up(robot)))
+    }
+
+    /// The host decoder's counters.
+    fn decoder_stats<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let s = self.with(py, |h| Ok(*h.decoder_stats()))?;
+        to_py(py, &stats_json(&s))
+    }
+
+    /// Closes the host's port (as if the host process died). A virtual robot
+    /// keeps running and falls back to its safe state after the link time-out.
+    fn close(&self) -> PyResult<()> {
+        let mut g = self
+            .host
+            .lock()
+            .map_err(|_| errors::parameter("host poisoned"))?;
+        *g = None;
+        Ok(())
+    }
+
+    /// Whether the host's port is open.
+    fn is_open(&self) -> PyResult<bool> {
+        Ok(self
+            .host
+            .lock()
+            .map_err(|_| errors::parameter("host poisoned"))?
+            .is_some())
+    }
+
+    /// The virtual robot's status dict (mode, measured ν, θ, ...), or None if
+    /// this host is not connected to a virtual robot.
+    fn robot_status<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let g = self
+            .robot
+            .lock()
+            .map_err(|_| errors::parameter("robot poisoned"))?;
+        match g.as_ref() {
+            None => Ok(None),
+            Some(r) => {
+                let s = r
+                    .status
+                    .lock()
+                    .map_err(|_| errors::parameter("robot poisoned"))?
+                    .clone();
+                to_py(py, &status_json(&s)).map(Some)
+            }
+        }
+    }
+
+    /// Stops the virtual robot's thread and returns its final status.
+    fn stop_robot<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let mut g = self
+            .robot
+            .lock()
+            .map_err(|_| errors::parameter("robot poisoned"))?;
+        let Some(mut r) = g.take() else {
+            return Ok(None);
+        };
+        r.stop.store(true, Ordering::Relaxed);
+        let handle = r.thread.take();
+        let end = py.detach(move || handle.map(|h| h.join()));
+        match end {
+            Some(Ok(Ok(s))) => to_py(py, &status_json(&s)).map(Some),
+            Some(Ok(Err(e))) => Err(err(e)),
+            _ => Err(errors::error(
+                Kind::Link,
+                "the virtual robot thread panicked",
+            )),
+        }
+    }
+}
+
+impl Drop for LinkHost {
+    fn drop(&mut self) {
+        let robot = self.robot.lock().ok().and_then(|mut g| g.take());
+        if let Some(mut r) = robot {
+            r.stop.store(true, Ordering::Relaxed);
+            if let Some(h) = r.thread.take() {
+                let _ = h.join();
+            }
+        }
+    }
+}
+
+/// Registers the link bindings.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(link_encode, m)?)?;
+    m.add_function(wrap_pyfunction!(link_decode, m)?)?;
+    m.add_function(wrap_pyfunction!(link_message_specs, m)?)?;
+    m.add_function(wrap_pyfunction!(link_budget, m)?)?;
+    m.add_function(wrap_pyfunction!(link_simulate, m)?)?;
+    m.add_class::<LinkDecoder>()?;
+    m.add_class::<LinkHost>()?;
+    Ok(())
+}

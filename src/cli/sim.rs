@@ -1,0 +1,235 @@
+//! `shoal sim`: the simulated tank (crate `shoal-sim2d`).
+
+use std::time::{Duration, Instant};
+
+use shoal_sim2d::scenario::ObstacleScenario;
+use shoal_sim2d::{Kind, Monitor, RunOutput, Scenario};
+
+use super::{CliError, CliResult};
+
+/// Arguments of `shoal sim`.
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// `swim`, `turn`, `obstacle`, or a scenario file (`.toml`).
+    pub target: String,
+    /// Frequency nu, Hz (swim, turn).
+    #[arg(long, default_value_t = 2.5)]
+    pub freq: f64,
+    /// Offset X, rad (> 0 turns right) (swim, turn).
+    #[arg(long, default_value_t = 0.0)]
+    pub offset: f64,
+    /// Duration, s (swim, turn).
+    #[arg(long, default_value_t = 20.0)]
+    pub duration: f64,
+    /// Number of fish (obstacle).
+    #[arg(long, default_value_t = 5)]
+    pub fish: usize,
+    /// Obstacle 1, 2 or 3 (1.6, 2.0, 2.5 kg).
+    #[arg(long, default_value_t = 1)]
+    pub obstacle: u8,
+    /// Number of tasks (obstacle).
+    #[arg(long, default_value_t = 100)]
+    pub tasks: usize,
+    /// Master seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Physics step, s.
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the MCAP log here.
+    #[arg(long)]
+    pub mcap: Option<String>,
+    /// Write the PNG render here.
+    #[arg(long)]
+    pub png: Option<String>,
+    /// Pace the run to the wall clock.
+    #[arg(long)]
+    pub realtime: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+struct Progress {
+    bar: Option<indicatif::ProgressBar>,
+    realtime: bool,
+    start: Instant,
+}
+
+impl Monitor for Progress {
+    fn tick(&mut self, sim_time: f64, fraction: f64) {
+        if let Some(b) = &self.bar {
+            b.set_position((fraction * 1000.0).round() as u64);
+        }
+        if self.realtime {
+            let wall = self.start.elapsed().as_secs_f64();
+            if sim_time > wall {
+                std::thread::sleep(Duration::from_secs_f64(sim_time - wall));
+            }
+        }
+    }
+}
+
+fn core(e: shoal_sim2d::SimError) -> CliError {
+    CliError::Core(e.to_string())
+}
+
+fn check(name: &str, v: f64) -> CliResult<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(CliError::Usage(format!("--{name} must be finite")))
+    }
+}
+
+/// Builds the scenario the arguments describe.
+pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
+    let mut s = match a.target.as_str() {
+        "swim" | "turn" => {
+            let kind = if a.target == "swim" {
+                Kind::Swim
+            } else {
+                Kind::Turn
+            };
+            Scenario::single(
+                kind,
+                check("freq", a.freq)?,
+                check("offset", a.offset)?,
+                check("duration", a.duration)?,
+            )
+        }
+        "obstacle" => {
+            let cfg = ObstacleScenario {
+                number: a.obstacle,
+                fish: a.fish,
+                tasks: a.tasks,
+                ..ObstacleScenario::default()
+            };
+            let mut s = Scenario::obstacle(cfg, 1);
+            s.dt = 2e-3;
+            s
+        }
+        path if path.ends_with(".toml") => Scenario::load(path).map_err(core)?,
+        other => {
+            return Err(CliError::Usage(format!(
+                "unknown simulation `{other}` (swim, turn, obstacle or a .toml file)"
+            )));
+        }
+    };
+    if let Some(seed) = a.seed {
+        s.seed = seed;
+    }
+    if let Some(dt) = a.dt {
+        s.dt = check("dt", dt)?;
+    }
+    if a.mcap.is_some() {
+        s.output.mcap = a.mcap.clone();
+    }
+    if a.png.is_some() {
+        s.output.png = a.png.clone();
+    }
+    s.validate().map_err(core)?;
+    Ok(s)
+}
+
+/// Runs a scenario with progress and pacing, then writes its outputs.
+pub fn execute(s: &Scenario, realtime: bool, quiet: bool) -> CliResult<RunOutput> {
+    let bar = if quiet {
+        None
+    } else {
+        let b = indicatif::ProgressBar::new(1000);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% {elapsed} (eta {eta})")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Some(b)
+    };
+    let mut mon = Progress {
+        bar,
+        realtime,
+        start: Instant::now(),
+    };
+    let out = shoal_sim2d::run(s, &mut mon).map_err(core)?;
+    if let Some(b) = &mon.bar {
+        b.finish_and_clear();
+    }
+    if let Some(p) = &s.output.mcap {
+        shoal_sim2d::log::write_mcap_file(&out, p).map_err(core)?;
+    }
+    if let Some(p) = &s.output.png {
+        let png = shoal_sim2d::render::render_png(&out, 300.0).map_err(core)?;
+        std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
+    }
+    Ok(out)
+}
+
+fn print_summary(out: &RunOutput, json: bool) -> CliResult {
+    if json {
+        let t = serde_json::to_string_pretty(&out.summary)
+            .map_err(|e| CliError::Core(e.to_string()))?;
+        println!("{t}");
+        return Ok(());
+    }
+    let s = &out.summary;
+    println!(
+        "{} (seed {}): {:.1} s simulated in {} steps",
+        s.kind, s.seed, s.sim_time_s, s.steps
+    );
+    let show = |name: &str, v: Option<f64>, unit: &str| {
+        if let Some(v) = v {
+            println!("  {name:<18} {v:.4} {unit}");
+        }
+    };
+    show("speed", s.speed_cm_s, "cm/s");
+    show("camera speed", s.camera_speed_cm_s, "cm/s");
+    show("radius", s.radius_cm, "cm");
+    show("yaw rate", s.yaw_rate_rad_s, "rad/s");
+    show("mean n_C", s.mean_n_c, "");
+    show("mean n_B", s.mean_n_b, "");
+    show("success rate", s.success_rate, "");
+    show("mean task time", s.mean_task_time_s, "s");
+    Ok(())
+}
+
+/// `shoal sim ...`.
+pub fn run(a: SimArgs) -> CliResult {
+    let s = scenario(&a)?;
+    let out = execute(&s, a.realtime, a.quiet || a.json)?;
+    print_summary(&out, a.json)?;
+    if !a.json {
+        for (what, p) in [("MCAP log", &s.output.mcap), ("PNG render", &s.output.png)] {
+            if let Some(p) = p {
+                println!("{what}: {p}");
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The default scenario (`cargo run --release` with no arguments): five fish
+/// with personalities removing obstacle 1, a short evolution that shows the
+/// whole stack (CPGs, servos, hydrodynamics, camera, game model).
+#[allow(dead_code)] // checkpoint: wired into `shoal` with no arguments once the scenario is calibrated
+pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
+
+/// Runs the default scenario and says where the MCAP and PNG went.
+#[allow(dead_code)]
+pub fn default_demo() -> CliResult {
+    let mut s =
+        Scenario::from_toml_str(DEFAULT_SCENARIO, "scenarios/default.toml").map_err(core)?;
+    let dir = std::path::Path::new("target").join("shoal-sim");
+    std::fs::create_dir_all(&dir).map_err(|e| CliError::io(dir.display().to_string(), e))?;
+    let mcap = dir.join("default.mcap").display().to_string();
+    let png = dir.join("default.png").display().to_string();
+    s.output.mcap = Some(mcap.clone());
+    s.output.png = Some(png.clone());
+    println!("shoal: simulating the default scenario (scenarios/default.toml): 5 fish, obstacle 1");
+    let out = execute(&s, false, false)?;
+    print_summary(&out, false)?;
+    println!("MCAP log (open in Foxglove): {mcap}");
+    println!("PNG render: {png}");
+    Ok(())
+}

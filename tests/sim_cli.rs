@@ -1,0 +1,141 @@
+//! The acceptance commands of `shoal sim` (issue 7), at reduced size.
+
+use std::process::Command;
+
+fn shoal(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(args)
+        .output()
+        .expect("run shoal")
+}
+
+fn json(out: &std::process::Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("JSON summary")
+}
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("shoal-sim-test-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+#[test]
+fn swim_prints_speed() {
+    let v = json(&shoal(&[
+        "sim",
+        "swim",
+        "--freq",
+        "2.5",
+        "--offset",
+        "0",
+        "--duration",
+        "6",
+        "--json",
+    ]));
+    let s = v["speed_cm_s"].as_f64().unwrap();
+    // 38.2 cm/s in the thesis; the calibration test holds it to 15 %.
+    assert!((30.0..46.0).contains(&s), "{s}");
+}
+
+#[test]
+fn turn_prints_radius() {
+    let v = json(&shoal(&[
+        "sim",
+        "turn",
+        "--freq",
+        "1.0",
+        "--offset",
+        "1.0",
+        "--duration",
+        "14",
+        "--json",
+    ]));
+    let r = v["radius_cm"].as_f64().unwrap();
+    assert!((10.0..17.0).contains(&r), "{r}");
+    assert!(
+        v["yaw_rate_rad_s"].as_f64().unwrap() < 0.0,
+        "X > 0 turns right"
+    );
+}
+
+#[test]
+fn obstacle_prints_table_6_3_quantities() {
+    let v = json(&shoal(&[
+        "sim",
+        "obstacle",
+        "--fish",
+        "3",
+        "--obstacle",
+        "1",
+        "--tasks",
+        "2",
+        "--seed",
+        "1",
+        "--json",
+    ]));
+    for k in ["mean_n_c", "mean_n_b", "success_rate", "mean_task_time_s"] {
+        assert!(v[k].is_number(), "{k} missing: {v}");
+    }
+    let nc = v["mean_n_c"].as_f64().unwrap();
+    assert!((1.0..=3.0).contains(&nc));
+    let sr = v["success_rate"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&sr));
+    let t = v["mean_task_time_s"].as_f64().unwrap();
+    assert!(t > 0.0 && t <= 30.0);
+}
+
+#[test]
+fn unknown_key_in_scenario_is_an_error_with_line() {
+    let p = tmp("bad.toml");
+    std::fs::write(
+        &p,
+        "kind = \"swim\"\nduration = 2.0\n\n[camera]\nperiod = 0.04\nnoize = 1\n",
+    )
+    .unwrap();
+    let out = shoal(&["sim", p.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("noize"), "{err}");
+    assert!(err.contains("bad.toml:6:"), "{err}");
+}
+
+#[test]
+fn scenario_file_runs_and_same_seed_gives_same_bytes() {
+    let p = tmp("short.toml");
+    std::fs::write(
+        &p,
+        "kind = \"swim\"\nseed = 3\nduration = 1.5\n[tank]\nlength = 3.0\nwidth = 2.0\n\
+         [[command]]\nt = 0.0\nfreq = 2.0\noffset = 0.3\n",
+    )
+    .unwrap();
+    let mut files = Vec::new();
+    for k in 0..2 {
+        let m = tmp(&format!("run{k}.mcap"));
+        let g = tmp(&format!("run{k}.png"));
+        let out = shoal(&[
+            "sim",
+            p.to_str().unwrap(),
+            "--mcap",
+            m.to_str().unwrap(),
+            "--png",
+            g.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains(m.to_str().unwrap()) && text.contains(g.to_str().unwrap()));
+        files.push((std::fs::read(&m).unwrap(), std::fs::read(&g).unwrap()));
+    }
+    assert!(files[0].0.starts_with(b"\x89MCAP0\r\n"));
+    assert!(files[0].1.starts_with(b"\x89PNG\r\n\x1a\n"));
+    assert!(files[0].0.len() > 10_000 && files[0].1.len() > 2_000);
+    assert_eq!(files[0], files[1], "same seed, same bytes");
+}
