@@ -76,8 +76,16 @@ fn kernel(c: &mut Criterion) {
     g.finish();
 }
 
-/// Oscillator-steps per second of `par` on `f`, timed over ~`secs`.
-fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> f64 {
+/// CPU time of the calling thread in seconds (/proc/thread-self/schedstat).
+fn thread_cpu_s() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+/// Oscillator-steps per second of `par` on `f`, timed over ~`secs`: (wall
+/// clock, per CPU second of this thread; the latter only for serial runs).
+fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> (f64, Option<f64>) {
     let model = model_of(f);
     let n = f.len();
     let mut theta = rng::initial_phases(1, 0, n);
@@ -86,6 +94,7 @@ fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> f64 {
         rk.step(&model, &mut theta, DT).expect("step");
     }
     let batch = (1_000_000 / n).max(1);
+    let c0 = thread_cpu_s();
     let t0 = Instant::now();
     let mut steps = 0usize;
     while t0.elapsed() < Duration::from_secs_f64(secs) {
@@ -95,7 +104,13 @@ fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> f64 {
         steps += batch;
     }
     black_box(&theta);
-    (n * steps) as f64 / t0.elapsed().as_secs_f64()
+    let work = (n * steps) as f64;
+    let wall = work / t0.elapsed().as_secs_f64();
+    let cpu = match (par, c0, thread_cpu_s()) {
+        (Parallelism::Serial, Some(a), Some(b)) if b > a => Some(work / (b - a)),
+        _ => None,
+    };
+    (wall, cpu)
 }
 
 fn python_with_numpy() -> Option<String> {
@@ -118,9 +133,9 @@ fn write(path: PathBuf, bytes: impl IntoIterator<Item = u8>) {
     std::fs::write(path, bytes.into_iter().collect::<Vec<u8>>()).expect("write bench file");
 }
 
-/// Runs the NumPy implementation on `f`: (osc-steps/s, max |difference|
-/// from the Rust RK4 after 20 steps).
-fn numpy_rate(py: &str, f: &Formation, secs: f64) -> Result<(f64, f64), String> {
+/// Runs the NumPy implementation on `f`: (osc-steps/s wall, per CPU second,
+/// max |difference| from the Rust RK4 after 20 steps).
+fn numpy_rate(py: &str, f: &Formation, secs: f64) -> Result<(f64, f64, f64), String> {
     let dir = std::env::temp_dir().join(format!("shoal-formation-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let g = f.graph();
@@ -155,11 +170,14 @@ fn numpy_rate(py: &str, f: &Formation, secs: f64) -> Result<(f64, f64), String> 
         return Err(String::from_utf8_lossy(&out.stderr).into_owned());
     }
     let text = String::from_utf8_lossy(&out.stdout);
-    let rate: f64 = text
-        .lines()
-        .find_map(|l| l.strip_prefix("osc_steps_per_s="))
-        .and_then(|v| v.trim().parse().ok())
-        .ok_or_else(|| format!("unexpected output: {text}"))?;
+    let field = |key: &str| -> Result<f64, String> {
+        text.lines()
+            .find_map(|l| l.strip_prefix(key))
+            .and_then(|v| v.trim().parse().ok())
+            .ok_or_else(|| format!("unexpected output: {text}"))
+    };
+    let rate = field("osc_steps_per_s=")?;
+    let cpu_rate = field("osc_steps_per_cpu_s=")?;
     let bytes = std::fs::read(dir.join("numpy_final.f64")).map_err(|e| e.to_string())?;
     let np_final: Vec<f64> = bytes
         .chunks_exact(8)
@@ -177,7 +195,7 @@ fn numpy_rate(py: &str, f: &Formation, secs: f64) -> Result<(f64, f64), String> 
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     let _ = std::fs::remove_dir_all(&dir);
-    Ok((rate, diff))
+    Ok((rate, cpu_rate, diff))
 }
 
 fn summary() {
@@ -191,15 +209,21 @@ fn summary() {
     );
     let py = python_with_numpy();
     let secs = 1.5;
+    println!(
+        "   wall = wall-clock rate; cpu = per CPU second of the measuring thread (robust to load)"
+    );
     for (name, f) in cases() {
         let n = f.len();
-        let s = rust_rate(&f, Parallelism::Serial, secs);
-        let p = rust_rate(&f, Parallelism::Rayon, secs);
+        let (s, s_cpu) = rust_rate(&f, Parallelism::Serial, secs);
+        let (p, _) = rust_rate(&f, Parallelism::Rayon, secs);
         let np = match (&py, n <= 20_000) {
             (Some(py), true) => match numpy_rate(py, &f, secs) {
-                Ok((r, diff)) => {
+                Ok((r, r_cpu, diff)) => {
                     assert!(diff < 1e-9, "numpy and Rust RK4 disagree by {diff}");
-                    Some(r)
+                    println!(
+                        "   {name:>5}: numpy agrees with the Rust RK4 to {diff:.1e} after 20 steps"
+                    );
+                    Some((r, r_cpu))
                 }
                 Err(e) => {
                     println!("   numpy run failed: {e}");
@@ -208,13 +232,22 @@ fn summary() {
             },
             _ => None,
         };
+        let cpu = s_cpu.map_or("-".to_string(), |c| format!("{c:.3e}"));
         match np {
-            Some(r) => println!(
-                "   {name:>5} n = {n:>8}: serial {s:.3e}  rayon {p:.3e}  numpy {r:.3e}  ratio serial {:.1}x  rayon {:.1}x",
-                s / r,
-                p / r
+            Some((r, r_cpu)) => {
+                let cpu_ratio = s_cpu.map_or("-".to_string(), |c| format!("{:.1}x", c / r_cpu));
+                println!(
+                    "   {name:>5} n = {n:>8}: serial wall {s:.3e} cpu {cpu}  rayon wall {p:.3e}  numpy wall {r:.3e} cpu {r_cpu:.3e}"
+                );
+                println!(
+                    "         ratios to numpy: serial wall {:.1}x, serial cpu {cpu_ratio}, rayon wall {:.1}x",
+                    s / r,
+                    p / r
+                );
+            }
+            None => println!(
+                "   {name:>5} n = {n:>8}: serial wall {s:.3e} cpu {cpu}  rayon wall {p:.3e}"
             ),
-            None => println!("   {name:>5} n = {n:>8}: serial {s:.3e}  rayon {p:.3e}"),
         }
     }
     if py.is_none() {

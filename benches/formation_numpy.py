@@ -6,8 +6,9 @@ stage is one np.sin, one np.cos and two sparse mat-vecs.
 
 Usage: formation_numpy.py DIR STEPS_CHECK SECONDS
 DIR holds offsets.u32, neighbours.u32, theta0.f64 and params.f64 (omega,
-gamma, dt) written by benches/formation.rs. Prints one line
-"osc_steps_per_s=X" and writes DIR/numpy_final.f64 after STEPS_CHECK steps.
+gamma, dt) written by benches/formation.rs. Prints
+"osc_steps_per_s=X" (wall clock) and "osc_steps_per_cpu_s=Y" (this
+thread's CPU time, robust to other load on the machine) and writes DIR/numpy_final.f64 after STEPS_CHECK steps.
 """
 
 import sys
@@ -49,6 +50,7 @@ def main() -> None:
     th = theta0.copy()
     steps = 0
     t0 = time.perf_counter()
+    c0 = time.thread_time()
     while True:
         for _ in range(10):
             th = step(th)
@@ -56,7 +58,9 @@ def main() -> None:
         el = time.perf_counter() - t0
         if el >= seconds:
             break
+    cpu = time.thread_time() - c0
     print(f"osc_steps_per_s={n * steps / el:.6e}")
+    print(f"osc_steps_per_cpu_s={n * steps / cpu:.6e}")
 
 
 if __name__ == "__main__":

@@ -130,6 +130,17 @@ fn fermi_json_and_csv() {
         assert!((sum - 1.0).abs() < 1e-12);
         assert!(p["epsilon_k"].as_f64().unwrap() <= 1.0);
     }
+    // Known values (audit): at eta = 1, eq. (5.17) gives k~ = k + 1 - n_cc/10
+    // >= k (n_cc <= 2m = 10), so k only grows: every run ends at k_max,
+    // epsilon_k = 0 exactly, and against k = 1.5 STFT takes over (A(1.5) has
+    // a_ST,C = 1.5 > a_C,C = 0). At eta = 2 mutual cooperation pulls k down
+    // and most runs end at k_min (0.94 over 2000 runs).
+    let f = |i: usize, key: &str| pts[i][key].as_f64().unwrap();
+    assert_eq!(f(0, "epsilon_k"), 0.0);
+    assert_eq!(f(0, "frac_k_max"), 1.0);
+    assert!(pts[0]["shares"]["STFT"].as_f64().unwrap() > 0.9);
+    assert!(f(0, "epsilon_k") < f(1, "epsilon_k") && f(1, "epsilon_k") < f(2, "epsilon_k"));
+    assert!(f(2, "epsilon_k") > 0.85, "{}", f(2, "epsilon_k"));
     let (rc, out, _) = shoal(&["games", "fermi", "--eta", "2.0", "--runs", "50", "--quiet"]);
     assert_eq!(rc, 0);
     assert!(out.starts_with("eta,share_ALLC,share_TFT,share_STFT,epsilon_k"));
@@ -189,9 +200,46 @@ fn bad_input_exits_2_with_one_line() {
             "games", "fermi", "--eta", "1.0", "--runs", "5", "--k-min", "2", "--quiet",
         ],
         vec!["games", "replicator", "--x0", "0.5,0.6,0.1"],
+        // Audit regressions: used to run for minutes (O(m)), write a CSV of
+        // NaN, or abort on a 48 TB allocation.
+        vec!["games", "stage-matrix", "--k", "0.3", "--m", "4000000000"],
+        vec![
+            "games",
+            "replicator",
+            "--x0",
+            "0.3,0.3,0.4",
+            "--k",
+            "1e300",
+            "--t-end",
+            "1",
+        ],
     ] {
         let (rc, _, err) = shoal(&args);
         assert_eq!(rc, 2, "{args:?}");
         assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
     }
+}
+
+/// Regression (audit): large payoffs used to print no rest point at all
+/// (`--k 1e300`) or lose the interior ESS (`[[0, 1e9], [1e9, 0]]`).
+#[test]
+fn equilibria_with_large_payoffs() {
+    let (rc, out, err) = shoal(&["games", "equilibria", "--matrix", "0,1e9;1e9,0", "--json"]);
+    assert_eq!(rc, 0, "{err}");
+    let v = json(&out);
+    let rp = v["rest_points"].as_array().unwrap();
+    assert_eq!(rp.len(), 3);
+    let ess: Vec<_> = rp.iter().filter(|r| r["class"] == "ESS").collect();
+    assert_eq!(ess.len(), 1);
+    assert_eq!(ess[0]["point"], serde_json::json!([0.5, 0.5]));
+    let (rc, small, _) = shoal(&["games", "equilibria", "--k", "0.45", "--json"]);
+    assert_eq!(rc, 0);
+    let (rc, big, _) = shoal(&["games", "equilibria", "--k", "1e300", "--json"]);
+    assert_eq!(rc, 0);
+    // Every vertex is a rest point, whatever the payoffs. (Beyond that, at
+    // k = 1e300 payoffs of order 1 are below the relative tolerance
+    // 1e-9 max|A|, so the classification is that of the limit k -> inf.)
+    let n_big = json(&big)["rest_points"].as_array().unwrap().len();
+    assert!(n_big >= 3, "{big}");
+    assert!(!json(&small)["rest_points"].as_array().unwrap().is_empty());
 }

@@ -182,7 +182,7 @@ fn robot_process_over_a_pty_follows_the_host_then_goes_safe() {
             "--heartbeat-ms",
             "200",
             "--link-timeout-ms",
-            "2000",
+            "3000",
             "--duration",
             "120",
         ])
@@ -215,7 +215,7 @@ fn robot_process_over_a_pty_follows_the_host_then_goes_safe() {
     wait_mode("idle");
     let mut cfg = SessionConfig::new(0, shoal_link::Mode::Host);
     cfg.heartbeat_ms = 200;
-    cfg.link_timeout_ms = 2000;
+    cfg.link_timeout_ms = 3000;
     cfg.ack_timeout_ms = 500;
     cfg.max_tries = 40;
     let mut host = Host::with_config(SerialTransport::from_port(Box::new(master)), cfg).unwrap();
@@ -232,7 +232,7 @@ fn robot_process_over_a_pty_follows_the_host_then_goes_safe() {
     }
     drop(host); // the host dies
     let v = wait_mode("safe");
-    assert!(v["t_ms"].as_u64().unwrap() > 2000);
+    assert!(v["t_ms"].as_u64().unwrap() > 3000);
     let _ = child.kill();
     let _ = child.wait();
     drop(slave);
@@ -290,4 +290,135 @@ fn monitor_prints_live_traffic_as_json_lines() {
     let _ = child.kill();
     let _ = child.wait();
     assert!(frames > 0 && drops > 0, "frames {frames}, drops {drops}");
+}
+
+/// Regression (audit): `--r`, `--bias`, `--x` and `--theta` take the
+/// comma-separated form their help documents (clap's `num_args = 3` used to
+/// reject `--r 0.42,0.31,0.4`), and give the golden frame.
+#[test]
+fn encode_set_cpg_accepts_comma_separated_lists() {
+    let want = golden("set_cpg_thesis_2_5hz");
+    for args in [
+        &["--r", "0.42,0.31,0.4", "--bias=-0.7,-1.41", "--x", "0,0,0"][..],
+        &["--r", "0.42", "0.31", "0.4", "--bias", "-0.7", "-1.41"][..],
+    ] {
+        let out = shoal()
+            .args(["link", "encode", "set-cpg", "--freq", "2.5"])
+            .args(args)
+            .args(["--src", "0", "--dst", "3", "--seq", "11"])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(String::from_utf8(out.stdout).unwrap().trim(), want);
+    }
+    let out = shoal()
+        .args(["link", "encode", "feedback", "--theta", "0.4,-0.3,0.1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+}
+
+/// Regression (audit): invalid numbers are one-line errors with status 2,
+/// including negative values (which clap used to take for flags) and
+/// NaN durations (with which `monitor` never stopped).
+#[test]
+fn bad_numbers_are_one_line_errors() {
+    let cases: &[&[&str]] = &[
+        &[
+            "link", "encode", "set-cpg", "--freq", "1", "--r", "0.1,0.1", "--bias", "0,0",
+        ],
+        &[
+            "link",
+            "encode",
+            "set-cpg",
+            "--freq",
+            "1",
+            "--r",
+            "NaN,0.1,0.1",
+            "--bias",
+            "0,0",
+        ],
+        &[
+            "link",
+            "encode",
+            "set-cpg",
+            "--freq",
+            "1",
+            "--r",
+            "-0.1,0.1,0.1",
+            "--bias",
+            "0,0",
+        ],
+        &["link", "encode", "set-gait", "--freq", "-1"],
+        &["link", "encode", "set-gait", "--freq", "inf"],
+        &["link", "encode", "phase", "--phase", "NaN", "--freq", "1"],
+        &["link", "budget", "--heartbeat-hz", "-1"],
+        &["link", "budget", "--utilization", "NaN"],
+        &["link", "simulate", "--duration", "-1"],
+        &["link", "simulate", "--duration", "1", "--ber", "-1"],
+        &[
+            "link",
+            "simulate",
+            "--duration",
+            "1",
+            "--latency-ms",
+            "1e300",
+        ],
+        &[
+            "link",
+            "simulate",
+            "--duration",
+            "1",
+            "--host-silent-after",
+            "NaN",
+        ],
+        &[
+            "link",
+            "simulate",
+            "--duration",
+            "1",
+            "--host-silent-after",
+            "-1",
+        ],
+        &[
+            "link",
+            "monitor",
+            "--port",
+            "/nonexistent",
+            "--duration",
+            "NaN",
+        ],
+        &[
+            "link",
+            "monitor",
+            "--port",
+            "/nonexistent",
+            "--duration",
+            "-1",
+        ],
+        &[
+            "link",
+            "decode",
+            "00031007090303dc0548f4a47d0000031007090303dc0548f4a47d00",
+        ],
+        &["link", "decode", ""],
+        &["link", "decode", "0"],
+        &["robot", "--port", "/nonexistent"],
+        &["robot", "--port", "/nonexistent", "--id", "0"],
+        &["robot", "--port", "/nonexistent", "--host", "255"],
+        &["robot", "--port", "/nonexistent", "--safe", "gait:100,0"],
+        &["robot", "--port", "/nonexistent", "--rate", "NaN"],
+        &["robot", "--port", "/nonexistent", "--rate", "-5"],
+    ];
+    for args in cases {
+        let out = shoal().args(*args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+        assert!(err.starts_with("shoal: error:"), "{args:?}: {err}");
+    }
 }

@@ -139,3 +139,28 @@ fn scenario_file_runs_and_same_seed_gives_same_bytes() {
     assert!(files[0].0.len() > 10_000 && files[0].1.len() > 2_000);
     assert_eq!(files[0], files[1], "same seed, same bytes");
 }
+
+#[test]
+fn default_scenario_writes_mcap_and_png() {
+    let dir = tmp("default");
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["sim", "default", "--quiet"])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for ext in [".mcap", ".png"] {
+        let line = text
+            .lines()
+            .find(|l| l.trim_end().ends_with(ext))
+            .expect(ext);
+        let path = line.rsplit(' ').next().unwrap();
+        assert!(dir.join(path).metadata().unwrap().len() > 1000, "{path}");
+    }
+}

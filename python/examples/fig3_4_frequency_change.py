@@ -30,14 +30,16 @@ def main(out_dir: str, duration: float = 12.0, dt: float = 0.001) -> str:
         for t, f in SWITCHES
     ]
     t, theta = cpg.simulate(model="linear", schedule=sched, duration=duration, dt=dt)
-    fig, axes = plt.subplots(theta.shape[1], 1, figsize=(8, 6), sharex=True)
+    fig, grid = plt.subplots(theta.shape[1], 1, figsize=(8, 6), sharex=True, squeeze=False)
+    axes = grid[:, 0]
     for i, ax in enumerate(axes):
         ax.plot(t, theta[:, i], lw=1.0)
         for ts, f in SWITCHES[1:]:
             ax.axvline(ts, color="k", lw=0.8, ls="--")
         ax.set_ylabel(f"theta{i + 1} (rad)")
     for ts, f in SWITCHES:
-        axes[0].text(ts + 0.1, 0.55, f"nu = {f} Hz", fontsize=8)
+        axes[0].text(ts + 0.1, 0.58, f"nu = {f} Hz", fontsize=8)
+    axes[0].set_ylim(-0.6, 0.75)
     axes[0].set_title("Linear CPG under frequency changes (Fig. 3.4)")
     axes[-1].set_xlabel("t (s)")
     fig.tight_layout()

@@ -26,7 +26,8 @@ def main(out_dir: str, duration: float = 16.0, dt: float = 0.001) -> str:
     os.makedirs(out_dir, exist_ok=True)
     sched = cpg.fig35_schedule()
     t, theta = cpg.simulate(model="linear", schedule=sched, duration=duration, dt=dt)
-    fig, axes = plt.subplots(theta.shape[1], 1, figsize=(9, 6), sharex=True)
+    fig, grid = plt.subplots(theta.shape[1], 1, figsize=(9, 6), sharex=True, squeeze=False)
+    axes = grid[:, 0]
     for i, ax in enumerate(axes):
         ax.plot(t, theta[:, i], lw=0.9)
         for ts, *_ in cpg.fig35_commands()[1:]:

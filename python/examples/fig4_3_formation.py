@@ -42,7 +42,7 @@ def main() -> None:
             if cols[i] == cols[j]:
                 ax.plot([x0, x1], [y0, y1], color="0.6", lw=2, zorder=1)
             else:
-                ax.annotate("", xy=(x1, y1), xytext=(x0, y0), arrowprops=dict(arrowstyle="->", color="C0", lw=1.5), zorder=1)
+                ax.annotate("", xy=(x1, y1), xytext=(x0, y0), arrowprops=dict(arrowstyle="-|>", color="C0", lw=1.5, shrinkA=13, shrinkB=13, mutation_scale=15), zorder=1)
     for k, (x, y) in enumerate(xy):
         ax.scatter([x], [y], s=500, color="C1", zorder=2)
         ax.text(x, y, str(k + 1), ha="center", va="center", fontsize=10, zorder=3)

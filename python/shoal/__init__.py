@@ -6,6 +6,7 @@ Submodules:
 - :mod:`shoal.formation` -- antiphase synchronization of fish formations (ch. 4).
 - :mod:`shoal.games` -- evolutionary games (ch. 5 water polo, ch. 6 obstacle removal).
 - :mod:`shoal.link` -- the radio protocol between host and fish (ch. 2), serial links, MCAP logs.
+- :mod:`shoal.sim` -- the simulated tank: swim, turn and obstacle scenarios (ch. 2, 3, 6).
 
 The native extension is :mod:`shoal._shoal`; use the submodules above.
 """
@@ -14,6 +15,7 @@ from . import _shoal, cpg
 from . import formation
 from . import games
 from . import link
+from . import sim
 from .errors import DecodeError, LinkError, ParameterError, ParseError, ShoalError
 
 __version__: str = _shoal.__version__
@@ -28,5 +30,6 @@ __all__ = [
     "formation",
     "games",
     "link",
+    "sim",
     "__version__",
 ]

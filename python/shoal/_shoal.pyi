@@ -367,3 +367,14 @@ class LinkHost:
     def stop_robot(self) -> Optional[Any]: ...
 
 # ---- end link ----
+
+# ---- sim (shoal-sim2d) ----
+def sim_run(
+    toml: str, file: str = "<string>", mcap: Optional[str] = None, png: Optional[str] = None
+) -> Dict[str, Any]: ...
+def sim_measure(
+    freq: float, offset: float, duration: float = 12.0, settle: float = 6.0, dt: float = 0.001
+) -> Tuple[float, float, float, Any]: ...
+def sim_default_scenario() -> str: ...
+
+# ---- end sim ----

@@ -29,6 +29,7 @@ from . import _shoal
 
 FloatArray = npt.NDArray[np.float64]
 PathLike = Union[str, "os.PathLike[str]"]
+Floats = Union[Sequence[float], FloatArray]
 
 __all__ = [
     "LinearCpg",
@@ -138,15 +139,16 @@ class _Cpg:
 
     def set_state(
         self,
-        r: Sequence[float],
-        dr: Sequence[float],
-        x: Sequence[float],
-        dx: Sequence[float],
-        phi: Sequence[float],
-        dphi: Sequence[float],
+        r: Floats,
+        dr: Floats,
+        x: Floats,
+        dx: Floats,
+        phi: Floats,
+        dphi: Floats,
     ) -> None:
         """Replace the state (each a sequence of N finite values)."""
-        self._native.set_state(list(r), list(dr), list(x), list(dx), list(phi), list(dphi))
+        f = [list(map(float, v)) for v in (r, dr, x, dx, phi, dphi)]
+        self._native.set_state(*f)
 
 
 class LinearCpg(_Cpg):

@@ -28,6 +28,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _shoal
+from .errors import ParameterError, ParseError
 
 FloatArray = npt.NDArray[np.float64]
 Strategies = Union[str, Sequence[Union[str, Tuple[float, float, float]]]]
@@ -46,22 +47,45 @@ def _spec(strategies: Strategies) -> str:
     if isinstance(strategies, str):
         return strategies
     parts = []
-    for s in strategies:
-        if isinstance(s, str):
-            parts.append(s)
-        else:
-            u, p, q = s
-            parts.append(f"{float(u)!r},{float(p)!r},{float(q)!r}")
-    return ":".join(parts) if len(parts) != 1 or not parts[0][0].isalpha() else parts[0]
+    try:
+        for s in strategies:
+            if isinstance(s, str):
+                parts.append(s)
+            else:
+                u, p, q = s
+                parts.append(f"{float(u)!r},{float(p)!r},{float(q)!r}")
+    except (TypeError, ValueError) as e:
+        raise ParseError(f"strategies must be names or (u, p, q) triples: {e}") from None
+    if not parts:
+        raise ParseError("empty strategy list")
+    return ":".join(parts) if len(parts) != 1 or not parts[0][:1].isalpha() else parts[0]
 
 
-def _mat(a: Any) -> FloatArray:
-    arr = np.ascontiguousarray(np.asarray(a, dtype=np.float64))
+def _mat(a: Any, what: str = "payoff matrix") -> FloatArray:
+    try:
+        arr = np.ascontiguousarray(np.asarray(a, dtype=np.float64))
+    except (TypeError, ValueError) as e:
+        raise ParameterError(f"{what} must be a 2-d array of numbers: {e}") from None
     if arr.ndim != 2:
-        from .errors import ParameterError
-
-        raise ParameterError(f"payoff matrix must be 2-d, got shape {arr.shape}")
+        raise ParameterError(f"{what} must be 2-d, got shape {arr.shape}")
     return arr
+
+
+def _uint(name: str, v: Any, lo: int = 0, hi: int = 2**64 - 1) -> int:
+    """An integer argument in [lo, hi] (ParameterError instead of the
+    OverflowError / TypeError of the native conversion)."""
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise ParameterError(f"{name} must be an integer, got {v!r}")
+    if not lo <= int(v) <= hi:
+        raise ParameterError(f"{name} = {v} is outside [{lo}, {hi}]")
+    return int(v)
+
+
+def _prob(name: str, v: Any) -> float:
+    x = float(v)
+    if not 0.0 <= x <= 1.0:  # also rejects NaN
+        raise ParameterError(f"{name} = {x} is outside [0, 1]")
+    return x
 
 
 def snowdrift(
@@ -73,6 +97,7 @@ def snowdrift(
 
 def welfare(b: float, c: float, k: float, w1: float, w2: float) -> float:
     """Social welfare S(w1, w2) of eq. (5.5), computed from the matrix (5.1)."""
+    w1, w2 = _prob("w1", w1), _prob("w2", w2)
     m, _, _ = snowdrift(b, c, k)
     x = np.array([w1, 1.0 - w1])
     y = np.array([w2, 1.0 - w2])
@@ -87,14 +112,14 @@ def stage_matrix(
     k: float = 0.5,
 ) -> FloatArray:
     """The stage payoff matrix A(k) of eq. (5.7) (exact expectation)."""
-    return _shoal.games_stage_matrix(_spec(strategies), b, c, m, k)[0]
+    return _shoal.games_stage_matrix(_spec(strategies), b, c, _uint("m", m, 1, 2**32 - 1), k)[0]
 
 
 def mutual_cooperation(
     strategies: Strategies = THESIS_STRATEGIES, b: float = 1.5, c: float = 1.0, m: int = 5
 ) -> FloatArray:
     """Expected mutual-cooperation rounds N_cc[i, j] per pairing (eq. 5.17)."""
-    return _shoal.games_stage_matrix(_spec(strategies), b, c, m, 1.0)[1]
+    return _shoal.games_stage_matrix(_spec(strategies), b, c, _uint("m", m, 1, 2**32 - 1), 1.0)[1]
 
 
 @dataclass(frozen=True)
@@ -187,24 +212,35 @@ def is_correlated_equilibrium(a: Any, b: Optional[Any], p: Any, tol: float = 1e-
     """Whether the joint distribution ``p`` lies in the CE polytope of ``(a, b)``."""
     am = _mat(a)
     bm = np.ascontiguousarray(am.T) if b is None else _mat(b)
-    return _shoal.games_is_correlated(am, bm, _mat(p), tol)
+    if not 0.0 <= float(tol) < float("inf"):
+        raise ParameterError(f"tol = {tol} must be finite and >= 0")
+    return _shoal.games_is_correlated(am, bm, _mat(p, "joint distribution"), tol)
 
 
 def replicator(
     matrix: Any, x0: Sequence[float], t_end: float, dt: float = 0.01, every: int = 1
 ) -> Tuple[FloatArray, FloatArray]:
     """A trajectory ``(t, x)`` of (5.8) (RK4, stays on the simplex)."""
-    return _shoal.games_replicator(_mat(matrix), [float(v) for v in x0], t_end, dt, every)
+    try:
+        x = [float(v) for v in x0]
+    except (TypeError, ValueError) as e:
+        raise ParameterError(f"x0 must be a sequence of numbers: {e}") from None
+    return _shoal.games_replicator(_mat(matrix), x, t_end, dt, _uint("every", every, 1))
 
 
 def flow_grid(matrix: Any, resolution: int = 30) -> Tuple[FloatArray, FloatArray, FloatArray]:
     """The flow pattern of Fig. 5.2: grid points, field and speed."""
-    return _shoal.games_flow_grid(_mat(matrix), resolution)
+    return _shoal.games_flow_grid(_mat(matrix), _uint("resolution", resolution, 1, 2000))
 
 
 def ternary(x: Any) -> Tuple[FloatArray, FloatArray]:
     """Planar coordinates of simplex points: vertex 1 at (0, 0), 2 at (1, 0), 3 at (1/2, sqrt(3)/2)."""
-    arr = np.atleast_2d(np.asarray(x, dtype=np.float64))
+    try:
+        arr = np.atleast_2d(np.asarray(x, dtype=np.float64))
+    except (TypeError, ValueError) as e:
+        raise ParameterError(f"simplex points must be numbers: {e}") from None
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ParameterError(f"ternary needs points of 3 coordinates, got shape {arr.shape}")
     return arr[:, 1] + 0.5 * arr[:, 2], (np.sqrt(3.0) / 2.0) * arr[:, 2]
 
 
@@ -218,7 +254,9 @@ def table_5_1(
     grid: int = 200,
 ) -> Dict[str, Any]:
     """Table 5.1 by a k sweep: ``bifurcations`` and ``rows`` (with :class:`RestPoint` lists)."""
-    d = _shoal.games_table(_spec(strategies), b, c, m, k_min, k_max, grid)
+    d = _shoal.games_table(
+        _spec(strategies), b, c, _uint("m", m, 1, 2**32 - 1), k_min, k_max, _uint("grid", grid)
+    )
     for r in d["rows"]:
         r["rest_points"] = [_rest(x) for x in r["rest_points"]]
     return d
@@ -262,22 +300,27 @@ def fermi_sweep(
     fixed_games: Optional[int] = None,
 ) -> FermiResult:
     """The Fermi process of section 5.3 swept over eta (parallel, seeded per run)."""
-    e = list(thesis_etas() if etas is None else etas)
+    try:
+        e = [float(v) for v in (thesis_etas() if etas is None else etas)]
+    except (TypeError, ValueError) as err:
+        raise ParameterError(f"etas must be a sequence of numbers: {err}") from None
+    if not e:
+        raise ParameterError("etas is empty")
     d = _shoal.games_fermi_sweep(
         _spec(strategies),
         b,
         c,
-        m,
-        [float(v) for v in e],
-        runs,
-        seed,
-        population,
+        _uint("m", m, 1, 2**32 - 1),
+        e,
+        _uint("runs", runs, 1),
+        _uint("seed", seed),
+        _uint("population", population, 2),
         beta,
         k0,
         k_min,
         k_max,
-        max_games,
-        fixed_games,
+        _uint("max_games", max_games),
+        None if fixed_games is None else _uint("fixed_games", fixed_games),
     )
     return FermiResult(**d)
 

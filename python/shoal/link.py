@@ -18,6 +18,7 @@ duplex wireless serial module; this is the wire protocol, byte by byte in
 
 from __future__ import annotations
 
+import math
 import time
 from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
@@ -55,6 +56,10 @@ def encode(
     (``{"type": "stop"}``) or a full packet dict with a ``"message"`` key.
     Out-of-range values raise :class:`~shoal.errors.ParameterError`.
     """
+    if not isinstance(message, (str, dict)):
+        raise ParameterError(
+            f"message must be a type name or a dict, not {type(message).__name__}"
+        )
     if isinstance(message, str):
         packet: Dict[str, Any] = {
             "seq": seq,
@@ -75,6 +80,13 @@ def encode(
             "flags": flags,
             "message": {**message, **fields},
         }
+    msg = packet.get("message")
+    if isinstance(msg, dict):
+        for key, value in msg.items():
+            values = value if isinstance(value, (list, tuple)) else [value]
+            for v in values:
+                if isinstance(v, float) and not math.isfinite(v):
+                    raise ParameterError(f"field {key!r} = {v} is not finite")
     return bytes(_shoal.link_encode(packet))
 
 
@@ -88,7 +100,24 @@ def _bytes(data: Union[bytes, bytearray, memoryview, str]) -> bytes:
             return bytes.fromhex(cleaned)
         except ValueError as e:
             raise ParameterError(f"invalid hex string: {e}") from None
-    return bytes(data)
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        return bytes(data)
+    if isinstance(data, (list, tuple)):
+        try:
+            return bytes(data)
+        except (TypeError, ValueError) as e:
+            raise ParameterError(f"byte values must be integers in 0..=255: {e}") from None
+    raise ParameterError(
+        f"expected bytes, a hex string or a list of byte values, not {type(data).__name__}"
+    )
+
+
+def _int(name: str, v: Any, lo: int, hi: int) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise ParameterError(f"{name} must be an integer, got {v!r}")
+    if not lo <= v <= hi:
+        raise ParameterError(f"{name} = {v} is outside [{lo}, {hi}]")
+    return v
 
 
 def decode(data: Union[bytes, bytearray, memoryview, str]) -> Dict[str, Any]:
@@ -109,7 +138,14 @@ def budget(
     baud: int, fish: int, utilization: float = 1.0, heartbeat_hz: float = 1.0
 ) -> Dict[str, Any]:
     """Phase-broadcast budget of a shared 8N1 channel (``max_phase_hz`` per fish)."""
-    return dict(_shoal.link_budget(baud, fish, utilization, heartbeat_hz))
+    return dict(
+        _shoal.link_budget(
+            _int("baud", baud, 1, 2**32 - 1),
+            _int("fish", fish, 1, 254),
+            utilization,
+            heartbeat_hz,
+        )
+    )
 
 
 def simulate(
@@ -133,13 +169,17 @@ def simulate(
     Deterministic for a given ``seed``. With ``mcap_path`` the run is logged
     (``/link/rx``, ``/fish_k/telemetry``, ``/events``).
     """
+    try:
+        steps = [(float(t), float(nu), float(x)) for t, nu, x in schedule]
+    except (TypeError, ValueError) as e:
+        raise ParameterError(f"schedule must be (t_s, nu, x) triples: {e}") from None
     return dict(
         _shoal.link_simulate(
-            fish,
+            _int("fish", fish, 1, 254),
             duration,
-            seed,
-            [(float(s[0]), float(s[1]), float(s[2])) for s in schedule],
-            baud,
+            _int("seed", seed, 0, 2**64 - 1),
+            steps,
+            _int("baud", baud, 1, 2**32 - 1),
             loss,
             ber,
             latency_ms,

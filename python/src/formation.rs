@@ -269,6 +269,9 @@ impl PhaseGraph {
     }
 }
 
+/// (times, phases[k, i]) as numpy arrays.
+type Series<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
+
 fn phases(a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
     Ok(a.as_slice()
         .map_err(|_| errors::parameter("phases must be a contiguous 1-d array"))?
@@ -290,7 +293,7 @@ fn formation_simulate<'py>(
     sample_interval: f64,
     adaptive_tol: Option<f64>,
     parallel: bool,
-) -> PyResult<TimeSeries<'py>> {
+) -> PyResult<Series<'py>> {
     let th0 = phases(&theta0)?;
     let model = PhaseModel::new(graph.inner.clone(), omega, gamma).map_err(err)?;
     let integrator = match adaptive_tol {
@@ -566,6 +569,3 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(formation_coupled_cpgs, m)?)?;
     Ok(())
 }
-
-/// Times and samples of a simulation.
-type TimeSeries<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);

@@ -12,6 +12,7 @@ mod formation;
 mod games5;
 mod games6;
 mod link;
+mod sim;
 
 /// Registers every class and function of the native module.
 #[pymodule]
@@ -22,5 +23,6 @@ fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     games5::register(m)?;
     games6::register(m)?;
     link::register(m)?;
+    sim::register(m)?;
     Ok(())
 }

@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any, Dict
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from shoal import cpg
 from shoal.errors import ParameterError, ParseError, ShoalError
 
 ROOT = Path(__file__).resolve().parents[2]
-ACCEPT = dict(
+ACCEPT: Dict[str, Any] = dict(
     model="linear",
     freq=1.0,
     amplitudes=[0.5] * 3,
@@ -60,7 +61,7 @@ def test_acceptance_shapes_and_zero_start() -> None:
 
 @pytest.mark.parametrize("model", ["linear", "ijspeert"])
 def test_identical_to_cli(model: str) -> None:
-    args = dict(ACCEPT, model=model)
+    args: Dict[str, Any] = dict(ACCEPT, model=model)
     t, theta = cpg.simulate(**args)
     out = subprocess.run(
         [

@@ -5,12 +5,13 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from typing import Any
 
 import numpy as np
 import pytest
 
 from shoal import games
-from shoal.errors import ParameterError, ParseError
+from shoal.errors import ParameterError, ParseError, ShoalError
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 EXAMPLES = os.path.join(HERE, "..", "examples")
@@ -152,3 +153,44 @@ def test_fig5_scripts(tmp_path: "os.PathLike[str]") -> None:
     _run("fig5_3_fermi.py", "--runs", "50", "--etas", "1.0,1.5,2.0,2.5", tmp=out)
     _png_ok(os.path.join(out, "fig5_3_fermi.png"))
     assert os.path.getsize(os.path.join(out, "fig5_3_fermi.csv")) > 100
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: games.welfare(1.5, 1.0, 0.5, float("nan"), 0.5),
+        lambda: games.welfare(1.5, 1.0, 0.5, 2.0, 0.5),
+        lambda: games.stage_matrix(m=-1),
+        lambda: games.stage_matrix(m=10**12),
+        lambda: games.stage_matrix(m=10**7),  # above MAX_ROUNDS = 10^6
+        lambda: games.stage_matrix([]),
+        lambda: games.stage_matrix([(1.0, 1.0)]),
+        lambda: games.rest_points([[1.0, 2.0], [3.0]]),
+        lambda: games.rest_points("abc"),
+        lambda: games.replicator(np.eye(3), ["a", 0.5, 0.5], 1.0),
+        lambda: games.replicator(np.eye(3), [0.2, 0.3, 0.5], 1.0, every=-1),
+        lambda: games.replicator(games.stage_matrix(k=1e300), [0.2, 0.3, 0.5], 1.0),
+        lambda: games.flow_grid(np.eye(3), -1),
+        lambda: games.is_correlated_equilibrium(np.eye(2), None, np.eye(2) / 2, tol=float("nan")),
+        lambda: games.fermi_sweep([1.0], runs=-1),
+        lambda: games.fermi_sweep([1.0], runs=10, seed=-1),
+        lambda: games.fermi_sweep([], runs=10),
+        lambda: games.ternary([[0.5, 0.5]]),
+    ],
+)
+def test_bad_input_is_a_shoal_value_error(call: Any) -> None:
+    """Regression (audit): these used to return nonsense (NaN welfare, a NaN
+    trajectory), hang (m = 10^12) or raise OverflowError / TypeError /
+    numpy's ValueError instead of a shoal.errors class."""
+    with pytest.raises(ShoalError) as e:
+        call()
+    assert isinstance(e.value, ValueError)
+
+
+def test_rest_points_are_scale_invariant() -> None:
+    """Regression (audit): payoffs of order 1e9 lost the interior ESS."""
+    for s in (1.0, 1e9, 1e300):
+        rp = games.rest_points([[0.0, s], [s, 0.0]])
+        ess = [r for r in rp if r.cls == "ESS"]
+        assert len(rp) == 3 and len(ess) == 1, s
+        np.testing.assert_allclose(ess[0].vertices[0], [0.5, 0.5], atol=1e-12)

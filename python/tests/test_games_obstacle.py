@@ -130,7 +130,11 @@ def test_errors_are_typed():
 
 def test_ctrl_c_interrupts_a_long_sweep():
     code = (
-        "import sys, time\n"
+        "import signal, sys, time\n"
+        # A background job of a non-interactive shell (as in CI) starts with
+        # SIGINT ignored, and Python then installs no KeyboardInterrupt
+        # handler: install it, as an interactive session has it.
+        "signal.signal(signal.SIGINT, signal.default_int_handler)\n"
         "from shoal.games import obstacle\n"
         "print('start', flush=True)\n"
         "t = time.time()\n"

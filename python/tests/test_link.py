@@ -8,6 +8,7 @@ import json
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -214,7 +215,7 @@ def test_simulated_session_logged_to_mcap_reads_back(tmp_path):
 
 
 def test_virtual_robot_over_a_pty():
-    with link.RobotLink.virtual(robot=2, heartbeat_ms=200, link_timeout_ms=2000) as r:
+    with link.RobotLink.virtual(robot=2, heartbeat_ms=200, link_timeout_ms=3000) as r:
         r.set_gait(1.0, 0.2)
         nus = []
         for fb in r.telemetry(duration=60.0):
@@ -242,7 +243,8 @@ def test_virtual_robot_over_a_pty():
                 break
             assert time.monotonic() < deadline, s
             time.sleep(0.05)
-        assert [m for _, m in s["transitions"]] == ["idle", "swim", "safe"]
+        modes = [m for _, m in s["transitions"]]
+        assert modes[:2] == ["idle", "swim"] and modes[-1] == "safe"
         with pytest.raises(LinkError):
             r.set_gait(1.0, 0.0)  # closed
 
@@ -250,3 +252,35 @@ def test_virtual_robot_over_a_pty():
 def test_opening_a_missing_port_is_a_link_error():
     with pytest.raises(LinkError):
         link.RobotLink.open("/dev/does-not-exist-shoal", robot=1)
+
+
+@pytest.mark.parametrize(
+    "call",
+    [
+        lambda: link.encode("set_gait", nu=float("nan"), x=0.0),
+        lambda: link.encode("set_cpg", nu=1.0, r=[float("inf"), 0.1, 0.1], bias=[0, 0]),
+        lambda: link.encode([1, 2]),  # type: ignore[arg-type]
+        lambda: link.decode(None),  # type: ignore[arg-type]
+        lambda: link.decode(5),  # type: ignore[arg-type]
+        lambda: link.decode([0, 300]),  # type: ignore[arg-type]
+        lambda: link.budget(-1, 14),
+        lambda: link.budget(10**20, 14),
+        lambda: link.budget(9600, -1),
+        lambda: link.budget("9600", 14),  # type: ignore[arg-type]
+        lambda: link.simulate(1, 1.0, schedule=[(1.0,)]),  # type: ignore[list-item]
+        lambda: link.simulate(1, 1.0, host_silent_after=float("nan")),
+        lambda: link.simulate(1, 1.0, host_silent_after=-1.0),
+        lambda: link.simulate(1, 1.0, latency_ms=1e300),
+        lambda: link.simulate(-1, 1.0),
+    ],
+)
+def test_bad_input_is_a_shoal_value_error(call: Any) -> None:
+    """Regression (audit): these raised TypeError / OverflowError /
+    IndexError, a JSON parser message, or silently ran (NaN silence time)."""
+    with pytest.raises(ParameterError):
+        call()
+
+
+def test_nan_field_names_the_field() -> None:
+    with pytest.raises(ParameterError, match="'nu'"):
+        link.encode("set_gait", nu=float("nan"), x=0.0)

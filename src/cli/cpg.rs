@@ -276,6 +276,15 @@ pub fn run(args: CpgArgs) -> CliResult {
     }
 }
 
+/// Writes to stdout; a closed pipe (e.g. `| head`) is not an error.
+fn write_stdout(bytes: &[u8]) -> CliResult {
+    let mut w = std::io::stdout().lock();
+    match w.write_all(bytes).and_then(|_| w.flush()) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other.map_err(|e| CliError::io("<stdout>", e)),
+    }
+}
+
 /// Wraps an angle into (-pi, pi].
 fn wrap(a: f64) -> f64 {
     let t = std::f64::consts::TAU;
@@ -292,19 +301,38 @@ fn wrap(a: f64) -> f64 {
 /// each segment commanded and what the CPG reached, plus the continuity of
 /// theta and theta' at the transitions.
 pub fn default_demo() -> CliResult {
+    let mut out = String::new();
+    macro_rules! say {
+        () => {
+            out.push('\n')
+        };
+        ($($arg:tt)*) => {{
+            out.push_str(&format!($($arg)*));
+            out.push('\n');
+        }};
+    }
     let layer = TransitionLayer::<f64>::default();
     let schedule = Schedule::fig_3_5(&layer).map_err(core)?;
     let dt = 1e-3;
     let entries = schedule.entries();
     let mut cpg = dynamic::new_dyn(&Model::linear(), &entries[0].command).map_err(core)?;
-    println!("shoal: the locomotion controller of one robotic fish (thesis ch. 3)");
-    println!(
+    say!("shoal: the locomotion controller of one robotic fish (thesis ch. 3)");
+    say!(
         "Fig. 3.5 sequence: transition layer -> linear CPG (exact stepper, dt = 1 ms), zero initial state"
     );
-    println!();
-    println!(
-        "{:>5}  {:<13} {:>5} {:>5}  {:<20} {:<14}  reached at segment end: {:<20} {:<14} {:>6}",
-        "t/s", "behaviour", "nu", "X", "R commanded", "biases", "r", "phi_j - phi_1", "f/Hz"
+    say!();
+    say!(
+        "{:>5}  {:<13} {:>5} {:>5} | commanded: {:<20} {:<16} | reached at segment end: {:<20} {:<16} {:<22} {:>6}",
+        "t/s",
+        "behaviour",
+        "nu",
+        "X",
+        "R",
+        "biases",
+        "r",
+        "phi_j - phi_1",
+        "x (offsets)",
+        "f/Hz"
     );
     let steps_per_segment = 4000;
     let mut prev = cpg.theta();
@@ -333,8 +361,8 @@ pub fn default_demo() -> CliResult {
             prev_rate = rate;
         }
         let st = cpg.state();
-        println!(
-            "{:>5.1}  {:<13} {:>5.2} {:>+5.2}  ({:.2}, {:.2}, {:.2})   ({:+.2}, {:+.2})  {:>23}({:.2}, {:.2}, {:.2})   ({:+.2}, {:+.2})  {:>6.3}",
+        say!(
+            "{:>5.1}  {:<13} {:>5.2} {:>+5.2} | commanded: ({:.2}, {:.2}, {:.2})   ({:+.2}, {:+.2})   | reached at segment end: ({:.2}, {:.2}, {:.2})   ({:+.2}, {:+.2})   ({:+.2}, {:+.2}, {:+.2})   {:>6.3}",
             t0,
             name,
             nu,
@@ -344,22 +372,24 @@ pub fn default_demo() -> CliResult {
             cmd.amplitudes[2],
             cmd.biases[0],
             cmd.biases[1],
-            "",
             st.r[0],
             st.r[1],
             st.r[2],
             wrap(st.phi[1] - st.phi[0]),
             wrap(st.phi[2] - st.phi[0]),
+            st.x[0],
+            st.x[1],
+            st.x[2],
             st.dphi[0] / std::f64::consts::TAU,
         );
     }
-    println!();
-    println!(
+    say!();
+    say!(
         "continuity: max |theta(t+dt) - theta(t)| = {max_jump:.4} rad over the run; max |theta'(t+dt) - theta'(t)| = {max_rate_jump_switch:.4} rad/s at the 3 transitions vs {max_rate_jump_other:.4} rad/s elsewhere"
     );
-    println!();
-    println!(
+    say!();
+    say!(
         "More: shoal cpg --help (CSV for any command or schedule), docs/cpg.md, python/examples/fig3_*.py"
     );
-    Ok(())
+    write_stdout(out.as_bytes())
 }

@@ -139,14 +139,17 @@ fn build_evolution(a: &ObstacleArgs) -> CliResult<Evolution> {
         .map_err(core)
 }
 
-fn records_csv(ev: &Evolution, tr: &shoal_games::obstacle::evolution::Trace) -> String {
+fn records_csv(ev: &Evolution, seed: u64, tr: &shoal_games::obstacle::evolution::Trace) -> String {
     let n = ev.n();
     let mut out = format!(
-        "# shoal games obstacle: N={} lambda={} beta={} tasks={} (run 0); s_i after the task's update; role 0 initiator, 1 follower, 2 free-rider\n",
+        "# shoal games obstacle: N={} lambda={} beta={} tasks={} seed={} run=0 schedule={:?} initial={:?}; s_i after the task's update; role 0 initiator, 1 follower, 2 free-rider\n",
         n,
         ev.lambda(),
         ev.beta(),
-        ev.tasks()
+        ev.tasks(),
+        seed,
+        ev.schedule().segments(),
+        ev.initial()
     );
     out.push_str("task,threshold,initiator,n_c,n_b,success");
     for i in 1..=n {
@@ -199,7 +202,7 @@ pub fn run_obstacle(a: ObstacleArgs) -> CliResult {
     // asked for, role counts (O(N) memory) always.
     if let Some(path) = &a.csv {
         let trace = ev.trace(&mut unit_rng(a.seed, 0, 0));
-        write_file(path, &records_csv(&ev, &trace))?;
+        write_file(path, &records_csv(&ev, a.seed, &trace))?;
     }
     let mut counts = RoleCounts::new(ev.n());
     ev.run(&mut unit_rng(a.seed, 0, 0), &mut counts);

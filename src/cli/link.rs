@@ -130,7 +130,7 @@ pub enum EncodeMessage {
         #[arg(
             long,
             value_delimiter = ',',
-            num_args = 3,
+            num_args = 1..=3,
             allow_negative_numbers = true
         )]
         r: Vec<f64>,
@@ -138,12 +138,12 @@ pub enum EncodeMessage {
         #[arg(
             long,
             value_delimiter = ',',
-            num_args = 2,
+            num_args = 1..=2,
             allow_negative_numbers = true
         )]
         bias: Vec<f64>,
         /// Offsets X1,X2,X3 (rad).
-        #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [0.0, 0.0, 0.0], allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', num_args = 1..=3, default_values_t = [0.0, 0.0, 0.0], allow_negative_numbers = true)]
         x: Vec<f64>,
         #[command(flatten)]
         header: HeaderArgs,
@@ -174,7 +174,7 @@ pub enum EncodeMessage {
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         offset: f64,
         /// Joint angles θ1,θ2,θ3 (rad).
-        #[arg(long, value_delimiter = ',', num_args = 3, default_values_t = [0.0, 0.0, 0.0], allow_negative_numbers = true)]
+        #[arg(long, value_delimiter = ',', num_args = 1..=3, default_values_t = [0.0, 0.0, 0.0], allow_negative_numbers = true)]
         theta: Vec<f64>,
         /// Mode: idle, swim, safe, host.
         #[arg(long, default_value = "swim")]
@@ -212,10 +212,10 @@ pub struct BudgetArgs {
     #[arg(long, default_value_t = 14)]
     pub fish: u32,
     /// Usable fraction of the channel, in (0, 1].
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub utilization: f64,
     /// Heartbeat rate per node (Hz).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub heartbeat_hz: f64,
     /// Print JSON.
     #[arg(long)]
@@ -232,7 +232,7 @@ pub struct MonitorArgs {
     #[arg(long, default_value_t = 115_200)]
     pub baud: u32,
     /// Stop after this many seconds (default: run until killed).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Print JSON lines.
     #[arg(long)]
@@ -249,22 +249,22 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 3)]
     pub fish: usize,
     /// Simulated seconds.
-    #[arg(long, default_value_t = 20.0)]
+    #[arg(long, default_value_t = 20.0, allow_negative_numbers = true)]
     pub duration: f64,
     /// Baud rate.
     #[arg(long, default_value_t = 9600)]
     pub baud: u32,
     /// Probability that a write is lost per receiver.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub loss: f64,
     /// Bit error rate.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub ber: f64,
     /// Radio latency (ms).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
     pub latency_ms: f64,
     /// The host goes silent at this time (s).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub host_silent_after: Option<f64>,
     /// Seed of the radio.
     #[arg(long, default_value_t = 1)]
@@ -519,6 +519,13 @@ fn budget(a: BudgetArgs) -> CliResult {
 }
 
 fn monitor(a: MonitorArgs) -> CliResult {
+    if let Some(d) = a.duration
+        && !(d.is_finite() && d > 0.0)
+    {
+        return Err(CliError::Usage(format!(
+            "--duration {d} must be a positive number of seconds"
+        )));
+    }
     let mut port = SerialTransport::open(&a.port, a.baud, Duration::from_millis(100))
         .map_err(|e| CliError::Core(format!("{}: {e}", a.port)))?;
     let mut log = match &a.log {
@@ -580,10 +587,17 @@ fn simulate(a: SimulateArgs) -> CliResult {
     c.radio.baud = a.baud;
     c.radio.loss = a.loss;
     c.radio.bit_error_rate = a.ber;
-    if !(a.latency_ms.is_finite() && a.latency_ms >= 0.0) {
+    if !(a.latency_ms.is_finite() && (0.0..=60_000.0).contains(&a.latency_ms)) {
         return Err(CliError::Usage(format!(
-            "--latency-ms {} is invalid",
+            "--latency-ms {} is outside [0, 60000]",
             a.latency_ms
+        )));
+    }
+    if let Some(t) = a.host_silent_after
+        && !(t.is_finite() && t >= 0.0)
+    {
+        return Err(CliError::Usage(format!(
+            "--host-silent-after {t} must be a time >= 0 s"
         )));
     }
     c.radio.latency_ns = (a.latency_ms * 1e6) as u64;

@@ -10,6 +10,7 @@ pub mod games_obstacle;
 pub mod link;
 pub mod robot;
 pub mod sim;
+pub mod tune;
 
 /// Errors of the command-line layer: each is printed as one line.
 #[derive(Debug, thiserror::Error)]
@@ -83,6 +84,8 @@ pub enum Command {
     Formation(formation::FormationArgs),
     /// Run the simulated tank: swim, turn, obstacle or a scenario file (thesis ch. 2, 3, 6).
     Sim(sim::SimArgs),
+    /// Tune the gaits with APSO on the simulator and write the speed table (thesis sec. 3.2).
+    Tune(tune::TuneArgs),
 }
 
 /// Runs the chosen subcommand; with none, the default demo.
@@ -91,6 +94,7 @@ pub fn run(cli: Cli) -> CliResult {
         Some(Command::Cpg(args)) => cpg::run(args),
         Some(Command::Formation(args)) => formation::run(args),
         Some(Command::Sim(args)) => sim::run(args),
+        Some(Command::Tune(args)) => tune::run(args),
         Some(Command::Games(args)) => games::run(args),
         Some(Command::Link(args)) => link::run(args),
         Some(Command::Robot(args)) => robot::run(args),

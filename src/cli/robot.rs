@@ -31,13 +31,13 @@ pub struct RobotArgs {
     #[arg(long, default_value_t = 0)]
     pub host: u8,
     /// CPG control rate (Hz).
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub rate: f64,
     /// FEEDBACK rate (Hz).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub feedback_hz: f64,
     /// PHASE broadcast rate (Hz).
-    #[arg(long, default_value_t = 4.0)]
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
     pub phase_hz: f64,
     /// Heartbeat period (ms).
     #[arg(long, default_value_t = 1000)]
@@ -49,7 +49,7 @@ pub struct RobotArgs {
     #[arg(long, default_value = "stop")]
     pub safe: String,
     /// Stop after this many seconds (default: run until killed).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
 }
 
@@ -81,6 +81,9 @@ pub fn run(a: RobotArgs) -> CliResult {
     if let Some(d) = a.duration.filter(|d| !(d.is_finite() && *d > 0.0)) {
         return Err(CliError::Usage(format!("--duration {d} must be > 0")));
     }
+    // Check the whole configuration before touching the port.
+    shoal_link::robot::RobotFirmware::new(cfg.clone())
+        .map_err(|e| CliError::Core(e.to_string()))?;
     let port = SerialTransport::open(&a.port, a.baud, Duration::from_millis(20))
         .map_err(|e| CliError::Core(format!("{}: {e}", a.port)))?;
     let stop = Arc::new(AtomicBool::new(false));

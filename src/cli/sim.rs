@@ -10,7 +10,8 @@ use super::{CliError, CliResult};
 /// Arguments of `shoal sim`.
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
-    /// `swim`, `turn`, `obstacle`, or a scenario file (`.toml`).
+    /// `swim`, `turn`, `obstacle`, `default` (the `cargo run` demo), or a
+    /// scenario file (`.toml`).
     pub target: String,
     /// Frequency nu, Hz (swim, turn).
     #[arg(long, default_value_t = 2.5)]
@@ -196,6 +197,9 @@ fn print_summary(out: &RunOutput, json: bool) -> CliResult {
 
 /// `shoal sim ...`.
 pub fn run(a: SimArgs) -> CliResult {
+    if a.target == "default" {
+        return default_demo();
+    }
     let s = scenario(&a)?;
     let out = execute(&s, a.realtime, a.quiet || a.json)?;
     print_summary(&out, a.json)?;
@@ -212,11 +216,9 @@ pub fn run(a: SimArgs) -> CliResult {
 /// The default scenario (`cargo run --release` with no arguments): five fish
 /// with personalities removing obstacle 1, a short evolution that shows the
 /// whole stack (CPGs, servos, hydrodynamics, camera, game model).
-#[allow(dead_code)] // checkpoint: wired into `shoal` with no arguments once the scenario is calibrated
 pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
 
 /// Runs the default scenario and says where the MCAP and PNG went.
-#[allow(dead_code)]
 pub fn default_demo() -> CliResult {
     let mut s =
         Scenario::from_toml_str(DEFAULT_SCENARIO, "scenarios/default.toml").map_err(core)?;

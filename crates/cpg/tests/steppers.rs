@@ -229,3 +229,22 @@ fn wrap_phases_is_transparent() {
         assert!((x - y).abs() < 1e-10);
     }
 }
+
+/// Both models behind one trait object (e.g. a simulator switching models).
+#[test]
+fn trait_objects() {
+    use shoal_cpg::IjspeertCpg;
+    let cmd = Command::<f64, 3>::new(1.0, [0.5; 3], [0.0; 3], &[-0.7, -1.6]).unwrap();
+    let mut models: Vec<Box<dyn Cpg<f64, 3> + Send>> = vec![
+        Box::new(LinearCpg::new(cmd).unwrap()),
+        Box::new(IjspeertCpg::new(cmd).unwrap()),
+    ];
+    for m in models.iter_mut() {
+        for _ in 0..5000 {
+            m.step(1e-3).unwrap();
+        }
+        let p = m.phases();
+        assert!((p[1] - p[0] + 0.7).abs() < 1e-3);
+        assert!((m.time() - 5.0).abs() < 1e-9);
+    }
+}

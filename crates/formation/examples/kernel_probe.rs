@@ -1,47 +1,48 @@
-//! Timing probe of the kernel components (development aid; run in release).
+//! Timing probe of the RK4 kernel at n ~ 10^4 (development aid; run in release).
 use std::hint::black_box;
 use std::time::Instant;
 
-use shoal_formation::math::{sincos, sincos_block};
+use shoal_formation::dynamics::{Parallelism, PhaseModel, Rk4};
+use shoal_formation::formation::Formation;
+use shoal_formation::math::sincos_block;
+use shoal_formation::rng;
+
+/// CPU time of this thread (ns), from /proc/thread-self/schedstat.
+fn cpu_ns() -> f64 {
+    std::fs::read_to_string("/proc/thread-self/schedstat")
+        .ok()
+        .and_then(|s| s.split_whitespace().next().and_then(|v| v.parse().ok()))
+        .unwrap_or(f64::NAN)
+}
 
 fn main() {
-    let n = 10_000;
-    let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37) % 7.0).collect();
-    let mut out = vec![[0.0; 2]; n];
-    let reps = 2000;
-    let t = Instant::now();
-    for _ in 0..reps {
-        for (xb, ob) in black_box(&x).chunks(256).zip(out.chunks_mut(256)) {
-            sincos_block(xb, ob);
+    let lengths: Vec<usize> = (0..100).map(|c| 99 + (c % 2)).collect();
+    let f = Formation::diamond(&lengths).expect("diamond");
+    let n = f.len();
+    let model = PhaseModel::new(f.graph(), 4.69, 1.0).expect("model");
+    let mut theta = rng::initial_phases(1, 0, n);
+    let mut rk = Rk4::new(n, Parallelism::Serial);
+    for round in 0..3 {
+        let reps = 2000;
+        let t = Instant::now();
+        let c0 = cpu_ns();
+        for _ in 0..reps {
+            rk.step(&model, &mut theta, 0.01).expect("step");
         }
-        black_box(&mut out);
-    }
-    let el = t.elapsed().as_secs_f64();
-    println!("sincos_block: {:.2} ns/elem", el / (reps * n) as f64 * 1e9);
-    let t = Instant::now();
-    let mut acc = 0.0;
-    for _ in 0..reps {
-        for &v in black_box(&x) {
-            let (s, c) = sincos(v);
-            acc += s + c;
+        let step = t.elapsed().as_secs_f64() / (reps * n) as f64 * 1e9;
+        let cpu = (cpu_ns() - c0) / (reps * n) as f64;
+        let x = theta.clone();
+        let mut out = vec![[0.0; 2]; n];
+        let t = Instant::now();
+        for _ in 0..reps {
+            for (xb, ob) in black_box(&x).chunks(256).zip(out.chunks_mut(256)) {
+                sincos_block(xb, ob);
+            }
+            black_box(&mut out);
         }
+        let sc = t.elapsed().as_secs_f64() / (reps * n) as f64 * 1e9;
+        println!(
+            "round {round}: rk4 step {step:.2} ns/osc wall, {cpu:.2} ns/osc cpu, sincos_block (no dispatch) {sc:.2} ns/elem"
+        );
     }
-    let el = t.elapsed().as_secs_f64();
-    println!(
-        "sincos scalar: {:.2} ns/elem ({acc})",
-        el / (reps * n) as f64 * 1e9
-    );
-    let t = Instant::now();
-    let mut acc = 0.0;
-    for _ in 0..reps / 4 {
-        for &v in black_box(&x) {
-            let (s, c) = v.sin_cos();
-            acc += s + c;
-        }
-    }
-    let el = t.elapsed().as_secs_f64();
-    println!(
-        "std sin_cos: {:.2} ns/elem ({acc})",
-        el / (reps / 4 * n) as f64 * 1e9
-    );
 }

@@ -100,8 +100,8 @@ impl PhaseModel {
                 got: out.len(),
             });
         }
-        let mut sc = vec![[0.0; 2]; self.len()];
-        sincos_pass(theta, &mut sc, Parallelism::Serial);
+        let mut sc = vec![[0.0; 2]; self.len() + 1];
+        sincos_pass(theta, &mut sc[..self.len()], Parallelism::Serial);
         derivative_pass(self, &sc, out, Parallelism::Serial);
         Ok(())
     }
@@ -227,11 +227,34 @@ fn node_velocity(
     velocity_from_sums(omega, gamma, sc[i], ss, cc)
 }
 
+/// Phase velocity of node `i` from the padded rows of width `K`: a fixed
+/// trip count (no branch), the sentinel index n reads `[0, 0]`. Sums start
+/// at +0.0 and add the same terms in the same order as the CSR form, so
+/// the result is bit-identical to [`node_velocity`].
+#[inline(always)]
+fn node_velocity_ell<const K: usize>(
+    row: &[u32],
+    sc: &[[f64; 2]],
+    omega: f64,
+    gamma: f64,
+    i: usize,
+) -> f64 {
+    let n = sc.len() - 1;
+    let (mut ss, mut cc) = (0.0, 0.0);
+    for &j in &row[..K] {
+        let p = sc[(j as usize).min(n)];
+        ss += p[0];
+        cc += p[1];
+    }
+    velocity_from_sums(omega, gamma, sc[i.min(n)], ss, cc)
+}
+
 /// The graph and law as plain slices and numbers (shared by the kernels).
 #[derive(Clone, Copy)]
 struct Rhs<'a> {
     offsets: &'a [u32],
     nbrs: &'a [u32],
+    ell: Option<(usize, &'a [u32])>,
     omega: f64,
     gamma: f64,
 }
@@ -242,8 +265,42 @@ impl<'a> Rhs<'a> {
         Self {
             offsets,
             nbrs,
+            ell: model.graph.ell(),
             omega: model.law.omega(),
             gamma: model.law.gamma(),
+        }
+    }
+
+    /// Velocities of nodes `base..base + out.len()` into `out`, with the
+    /// padded rows when available (sc has the sentinel entry at n).
+    #[inline(always)]
+    fn velocities(&self, sc: &[[f64; 2]], base: usize, out: &mut [f64]) {
+        let len = out.len();
+        macro_rules! ell {
+            ($k:literal, $rows:expr) => {{
+                let rows = &$rows[base * $k..(base + len) * $k];
+                for (l, (row, o)) in rows.chunks_exact($k).zip(out.iter_mut()).enumerate() {
+                    *o = node_velocity_ell::<$k>(row, sc, self.omega, self.gamma, base + l);
+                }
+            }};
+        }
+        match self.ell {
+            Some((1, rows)) => ell!(1, rows),
+            Some((2, rows)) => ell!(2, rows),
+            Some((3, rows)) => ell!(3, rows),
+            Some((4, rows)) => ell!(4, rows),
+            _ => {
+                for (l, o) in out.iter_mut().enumerate() {
+                    *o = node_velocity(
+                        self.offsets,
+                        self.nbrs,
+                        sc,
+                        self.omega,
+                        self.gamma,
+                        base + l,
+                    );
+                }
+            }
         }
     }
 }
@@ -258,10 +315,7 @@ struct DerivChunk<'a> {
 impl Kernel for DerivChunk<'_> {
     #[inline(always)]
     fn run(self) {
-        let r = self.rhs;
-        for (l, ki) in self.k.iter_mut().enumerate() {
-            *ki = node_velocity(r.offsets, r.nbrs, self.sc, r.omega, r.gamma, self.base + l);
-        }
+        self.rhs.velocities(self.sc, self.base, self.k);
     }
 }
 
@@ -306,41 +360,59 @@ impl<const S: usize> Kernel for Rk4Chunk<'_, S> {
             out,
         } = self;
         let mut xb = [0.0f64; BLOCK];
+        let mut kb = [0.0f64; BLOCK];
         let len = y.len();
         let mut start = 0;
         while start < len {
             let m = BLOCK.min(len - start);
             let yb = &mut y[start..start + m];
             let ab = &mut acc[start..start + m];
-            for l in 0..m {
-                let k = node_velocity(
-                    rhs.offsets,
-                    rhs.nbrs,
-                    sc,
-                    rhs.omega,
-                    rhs.gamma,
-                    base + start + l,
-                );
-                match S {
-                    1 => {
-                        ab[l] = k;
-                        xb[l] = yb[l] + 0.5 * h * k;
+            let kb = &mut kb[..m];
+            let xb = &mut xb[..m];
+            rhs.velocities(sc, base + start, kb);
+            // Element-wise RK4 bookkeeping: a plain loop the compiler vectorizes.
+            match S {
+                1 => {
+                    for (((a, x), &k), &yv) in ab
+                        .iter_mut()
+                        .zip(xb.iter_mut())
+                        .zip(kb.iter())
+                        .zip(yb.iter())
+                    {
+                        *a = k;
+                        *x = yv + 0.5 * h * k;
                     }
-                    2 => {
-                        ab[l] += 2.0 * k;
-                        xb[l] = yb[l] + 0.5 * h * k;
+                }
+                2 => {
+                    for (((a, x), &k), &yv) in ab
+                        .iter_mut()
+                        .zip(xb.iter_mut())
+                        .zip(kb.iter())
+                        .zip(yb.iter())
+                    {
+                        *a += 2.0 * k;
+                        *x = yv + 0.5 * h * k;
                     }
-                    3 => {
-                        ab[l] += 2.0 * k;
-                        xb[l] = yb[l] + h * k;
+                }
+                3 => {
+                    for (((a, x), &k), &yv) in ab
+                        .iter_mut()
+                        .zip(xb.iter_mut())
+                        .zip(kb.iter())
+                        .zip(yb.iter())
+                    {
+                        *a += 2.0 * k;
+                        *x = yv + h * k;
                     }
-                    _ => {
-                        yb[l] += h / 6.0 * (ab[l] + k);
+                }
+                _ => {
+                    for ((yv, &a), &k) in yb.iter_mut().zip(ab.iter()).zip(kb.iter()) {
+                        *yv += h / 6.0 * (a + k);
                     }
                 }
             }
             if S < 4 {
-                sincos_block(&xb[..m], &mut out[start..start + m]);
+                sincos_block(xb, &mut out[start..start + m]);
             }
             start += m;
         }
@@ -361,8 +433,8 @@ impl Rk4 {
     /// A workspace for `n` oscillators.
     pub fn new(n: usize, par: Parallelism) -> Self {
         Self {
-            sc_a: vec![[0.0; 2]; n],
-            sc_b: vec![[0.0; 2]; n],
+            sc_a: vec![[0.0; 2]; n + 1],
+            sc_b: vec![[0.0; 2]; n + 1],
             acc: vec![0.0; n],
             par,
         }
@@ -398,7 +470,7 @@ impl Rk4 {
         let n = theta.len();
         let _ = n;
         let rhs = Rhs::of(model);
-        sincos_pass(theta, &mut self.sc_a, par);
+        sincos_pass(theta, &mut self.sc_a[..n], par);
         let acc = &mut self.acc;
         macro_rules! stage {
             ($s:literal, $read:expr, $write:expr) => {{
@@ -416,11 +488,11 @@ impl Rk4 {
                 });
             }};
         }
-        stage!(1, &self.sc_a, &mut self.sc_b);
-        stage!(2, &self.sc_b, &mut self.sc_a);
-        stage!(3, &self.sc_a, &mut self.sc_b);
+        stage!(1, &self.sc_a, &mut self.sc_b[..n]);
+        stage!(2, &self.sc_b, &mut self.sc_a[..n]);
+        stage!(3, &self.sc_a, &mut self.sc_b[..n]);
         // Stage 4 writes no sine/cosine; sc_a is passed as an unused buffer.
-        stage!(4, &self.sc_b, &mut self.sc_a);
+        stage!(4, &self.sc_b, &mut self.sc_a[..n]);
     }
 }
 
@@ -521,7 +593,7 @@ impl DormandPrince {
         Ok(Self {
             k: core::array::from_fn(|_| vec![0.0; n]),
             x: vec![0.0; n],
-            sc: vec![[0.0; 2]; n],
+            sc: vec![[0.0; 2]; n + 1],
             opts,
             h: opts.h_init.min(opts.h_max),
             fsal: false,
@@ -541,7 +613,8 @@ impl DormandPrince {
     }
 
     fn eval(&mut self, model: &PhaseModel, which: usize) {
-        sincos_pass(&self.x, &mut self.sc, self.par);
+        let n = self.x.len();
+        sincos_pass(&self.x, &mut self.sc[..n], self.par);
         derivative_pass(model, &self.sc, &mut self.k[which], self.par);
     }
 

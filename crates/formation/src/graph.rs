@@ -16,7 +16,15 @@ use crate::error::{FormationError, Result};
 pub struct Graph {
     offsets: Vec<u32>,
     neighbours: Vec<u32>,
+    /// ELL copy for the simulators: width = max in-degree (<= [`ELL_MAX`]),
+    /// row i = N_i padded with the sentinel index n.
+    ell_width: usize,
+    ell: Vec<u32>,
 }
+
+/// Largest in-degree stored in the padded (ELL) layout used by the
+/// simulators; graphs of larger degree use the CSR rows.
+pub const ELL_MAX: usize = 4;
 
 impl Graph {
     /// From the neighbour sets N_i (0-based). Duplicates are merged; a
@@ -60,9 +68,24 @@ impl Graph {
             neighbours.extend(l.iter().map(|&j| j as u32));
             offsets.push(neighbours.len() as u32);
         }
+        let n = lists.len();
+        let width = lists.iter().map(Vec::len).max().unwrap_or(0);
+        let (ell_width, ell) = if width <= ELL_MAX {
+            let mut ell = vec![n as u32; n * width];
+            for (i, l) in lists.iter().enumerate() {
+                for (k, &j) in l.iter().enumerate() {
+                    ell[i * width + k] = j as u32;
+                }
+            }
+            (width, ell)
+        } else {
+            (usize::MAX, Vec::new())
+        };
         Self {
             offsets,
             neighbours,
+            ell_width,
+            ell,
         }
     }
 
@@ -141,6 +164,12 @@ impl Graph {
     /// CSR arrays (offsets of length n + 1, concatenated N_i).
     pub fn csr(&self) -> (&[u32], &[u32]) {
         (&self.offsets, &self.neighbours)
+    }
+
+    /// The padded neighbour rows (width, indices; the sentinel index is n),
+    /// if the maximal in-degree is at most [`ELL_MAX`].
+    pub fn ell(&self) -> Option<(usize, &[u32])> {
+        (self.ell_width <= ELL_MAX).then_some((self.ell_width, &self.ell[..]))
     }
 
     /// The directed edges (i, j) of G (i in N_j), sorted by j then i.

@@ -1,7 +1,5 @@
 //! Chapter 4 of the thesis, checked end to end on the core crate.
 
-use core::f64::consts::{PI, TAU};
-
 use shoal_formation::analysis::{self, MonteCarloOptions};
 use shoal_formation::dynamics::{
     DopriOptions, Integrator, Parallelism, PhaseModel, Rk4, SimOptions, simulate,
@@ -562,7 +560,6 @@ fn errors_on_bad_input() {
     assert!(rk.step(&m, &mut [0.0; 14], 0.1).is_err());
     assert!(analysis::max_antiphase_error(&g, &[0.0; 2]).is_err());
     assert!(spectrum::jacobian(&m, &th).is_err());
-    let _ = (PI, TAU);
 }
 
 mod fig46 {

@@ -41,6 +41,13 @@ pub fn fermi_probability(beta: f64, e_a: f64, e_b: f64) -> f64 {
     1.0 / (1.0 + Float::exp(-beta * (e_b - e_a)))
 }
 
+/// One agent's imitation decision (eq. 5.15) given a uniform draw `u` in
+/// [0, 1): `P_a` adopts `P_b`'s strategy iff `u < p`. Heap-free, for firmware.
+#[inline]
+pub fn imitates(beta: f64, e_a: f64, e_b: f64, u: f64) -> bool {
+    u < fermi_probability(beta, e_a, e_b)
+}
+
 /// The k update of eqs. (5.16)-(5.17):
 /// `k~ = k + (1 - eta n_cc / (2m))`, clamped to `[k_min, k_max]`.
 #[inline]
@@ -399,40 +406,47 @@ pub fn fermi_sweep(
         params.push(p);
     }
     let init = equal_counts(base.population, ns);
-    let total = etas.len() as u64 * runs;
-    let outcomes: Vec<Option<RunOutcome>> = (0..total)
-        .into_par_iter()
-        .map(|idx| {
-            if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                return None;
-            }
-            let (pt, run) = (idx / runs, idx % runs);
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, pt, run));
-            let out = run_once(game, &params[pt as usize], &init, &mut rng).ok();
-            if let Some(p) = progress {
-                p(1);
-            }
-            out
-        })
-        .collect();
-    if outcomes.iter().any(Option::is_none) {
-        return Err(GamesError::Cancelled);
-    }
+    // Runs are simulated in blocks of CHUNK (in parallel within a block) and
+    // reduced in run order, so memory stays bounded for any `runs` and the
+    // sums are the same for any thread count.
+    const CHUNK: u64 = 1 << 14;
     let mut points = Vec::with_capacity(etas.len());
-    for (pt, chunk) in outcomes.chunks(runs as usize).enumerate() {
-        let p = &params[pt];
+    for (pt, p) in params.iter().enumerate() {
         let mut sums = vec![0u64; ns];
         let (mut at_min, mut at_max, mut absorbed, mut games) = (0u64, 0u64, 0u64, 0u64);
         let mut ksum = 0.0;
-        for o in chunk.iter().flatten() {
-            for (s, &c) in sums.iter_mut().zip(&o.counts) {
-                *s += u64::from(c);
+        let mut start = 0u64;
+        while start < runs {
+            let end = runs.min(start + CHUNK);
+            let outcomes: Vec<Option<RunOutcome>> = (start..end)
+                .into_par_iter()
+                .map(|run| {
+                    if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                        return None;
+                    }
+                    let mut rng =
+                        Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, pt as u64, run));
+                    let out = run_once(game, p, &init, &mut rng).ok();
+                    if let Some(pr) = progress {
+                        pr(1);
+                    }
+                    out
+                })
+                .collect();
+            if outcomes.iter().any(Option::is_none) {
+                return Err(GamesError::Cancelled);
             }
-            at_min += u64::from(o.k == p.k_min);
-            at_max += u64::from(o.k == p.k_max);
-            absorbed += u64::from(o.absorbed);
-            games += o.games;
-            ksum += o.k;
+            for o in outcomes.iter().flatten() {
+                for (s, &c) in sums.iter_mut().zip(&o.counts) {
+                    *s += u64::from(c);
+                }
+                at_min += u64::from(o.k == p.k_min);
+                at_max += u64::from(o.k == p.k_max);
+                absorbed += u64::from(o.absorbed);
+                games += o.games;
+                ksum += o.k;
+            }
+            start = end;
         }
         let r = runs as f64;
         points.push(FermiPoint {

@@ -49,7 +49,10 @@ pub struct NashSubset {
 pub struct NashComponent {
     /// Its extreme equilibria.
     pub extreme: Vec<ExtremeEquilibrium>,
-    /// Its maximal Nash subsets (their union is the component).
+    /// Its maximal Nash subsets (their union is the component); left empty
+    /// for games whose column polytope has more than 63 vertices, or whose
+    /// component has more than 20 row vertices (then only the first 20
+    /// are combined).
     pub subsets: Vec<NashSubset>,
 }
 
@@ -73,8 +76,21 @@ pub fn equilibria(game: &Bimatrix) -> Result<Vec<NashComponent>, GamesError> {
             reason: "enumeration supports m + n <= 20 strategies",
         });
     }
-    let a = game.a();
-    let b = game.b();
+    // Equilibria are invariant under a positive rescaling of each player's
+    // payoffs, but the tolerance below compares vertex coordinates (of order
+    // 1 / payoff) with `1e-9 * payoff`: divide each matrix by a power of two
+    // (exact) so that its largest entry is below 2. Payoffs of the result
+    // are computed from the original `game`.
+    let normalized = |mat: &crate::bimatrix::Matrix| {
+        let mut f = 1.0_f64;
+        while f * 2.0 <= mat.scale() {
+            f *= 2.0;
+        }
+        let data = mat.data().iter().map(|v| v / f).collect();
+        crate::bimatrix::Matrix::from_row_major(mat.rows(), mat.cols(), data)
+    };
+    let (a_n, b_n) = (normalized(game.a())?, normalized(game.b())?);
+    let (a, b) = (&a_n, &b_n);
     let shift = |mat: &crate::bimatrix::Matrix| {
         let min = mat.data().iter().cloned().fold(f64::INFINITY, f64::min);
         1.0 - min
@@ -167,7 +183,12 @@ pub fn equilibria(game: &Bimatrix) -> Result<Vec<NashComponent>, GamesError> {
             .extreme
             .push(ExtremeEquilibrium { x, y, payoffs });
     }
-    // Maximal bicliques per component (brute force over x-vertex subsets).
+    // Maximal bicliques per component (brute force over x-vertex subsets;
+    // skipped, leaving `subsets` empty, for games with more than 63
+    // column-player vertices).
+    if qv.len() > 63 {
+        return Ok(comps);
+    }
     for (ci, &r) in roots.iter().enumerate() {
         let xi: Vec<usize> = (0..px).filter(|&i| find(&mut parent, i) == r).collect();
         let nbr = |i: usize| -> u64 {

@@ -150,6 +150,11 @@ impl PairingExpectation {
     }
 }
 
+/// Largest number of rounds `m` of a stage game (section 5.2.1) that
+/// [`StageGame::new`] accepts: the exact expectation of [`pairing`] costs
+/// O(m) per pair of strategies, and the thesis uses m = 5.
+pub const MAX_ROUNDS: u32 = 1_000_000;
+
 /// Runs the four-state Markov chain of two reactive players over `m` rounds
 /// and returns the expected number of rounds of each joint action.
 pub fn pairing(s1: &Reactive, s2: &Reactive, m: u32) -> PairingExpectation {
@@ -203,8 +208,8 @@ pub struct StageGame {
 }
 
 impl StageGame {
-    /// Builds the stage game; needs `b > c > 0`, `m >= 1` and at least one
-    /// strategy.
+    /// Builds the stage game; needs `b > c > 0`, `1 <= m <= MAX_ROUNDS` and
+    /// at least one strategy.
     pub fn new(strategies: &[Reactive], b: f64, c: f64, m: u32) -> Result<Self, GamesError> {
         // Validates b > c > 0 through the base game (any k > 0).
         crate::snowdrift::Snowdrift::new(b, c, 1.0)?;
@@ -212,6 +217,12 @@ impl StageGame {
             return Err(GamesError::InvalidParameter {
                 name: "m",
                 reason: "a stage game needs at least one round (m >= 1)",
+            });
+        }
+        if m > MAX_ROUNDS {
+            return Err(GamesError::InvalidParameter {
+                name: "m",
+                reason: "at most 10^6 rounds per stage game (the exact expectation costs O(m))",
             });
         }
         if strategies.is_empty() {

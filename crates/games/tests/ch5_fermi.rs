@@ -15,6 +15,8 @@ fn per_agent_rules_eqs_5_15_to_5_17() {
     let p = fermi_probability(2.0, 1.0, 1.5);
     assert!((p - 1.0 / (1.0 + (-1.0f64).exp())).abs() < 1e-15);
     assert!(fermi_probability(2.0, 0.0, 1000.0) == 1.0);
+    assert!(shoal_games::fermi::imitates(2.0, 1.0, 1.5, 0.7));
+    assert!(!shoal_games::fermi::imitates(2.0, 1.0, 1.5, 0.74));
     assert!(fermi_probability(2.0, 1000.0, 0.0) == 0.0);
     // k~ = k + 1 - eta n_cc / (2m), clamped.
     assert!((k_update(0.5, 10.0, 1.2, 5, 0.1, 1.5) - 0.3).abs() < 1e-15);
@@ -193,5 +195,40 @@ fn run_matches_a_literal_reference_implementation() {
             .collect();
         assert_eq!(fast.counts, counts, "seed {seed}");
         assert!((fast.k - k).abs() < 1e-12, "seed {seed}: {} vs {k}", fast.k);
+    }
+}
+
+/// Audit: the sweep's averages are exactly the averages of independent
+/// `run_once` calls seeded by `stream_seed(seed, point, run)` (the blocked
+/// reduction changes nothing and every run really uses its own stream).
+#[test]
+fn sweep_is_the_mean_of_seeded_runs() {
+    use shoal_games::fermi::stream_seed;
+    let g = StageGame::thesis();
+    let p = FermiParams::thesis(1.0);
+    let etas = [1.3, 2.2];
+    let runs = 40u64;
+    let pts = fermi_sweep(&g, &p, &etas, runs, 77, None, None).unwrap();
+    let init = equal_counts(p.population, 3);
+    for (i, &eta) in etas.iter().enumerate() {
+        let pe = FermiParams { eta, ..p.clone() };
+        let (mut shares, mut at_min, mut ksum, mut games) = ([0u64; 3], 0u64, 0.0, 0u64);
+        for r in 0..runs {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(77, i as u64, r));
+            let o = run_once(&g, &pe, &init, &mut rng).unwrap();
+            for (s, c) in shares.iter_mut().zip(&o.counts) {
+                *s += u64::from(*c);
+            }
+            at_min += u64::from(o.k == pe.k_min);
+            ksum += o.k;
+            games += o.games;
+        }
+        let pt = &pts[i];
+        assert_eq!(pt.total_games, games);
+        assert_eq!(pt.eps_k, at_min as f64 / runs as f64);
+        assert_eq!(pt.mean_k, ksum / runs as f64);
+        for (a, s) in pt.shares.iter().zip(shares) {
+            assert_eq!(*a, s as f64 / (runs * p.population as u64) as f64);
+        }
     }
 }

@@ -344,3 +344,36 @@ fn typed_errors() {
     assert!(Bimatrix::new(a.clone(), b).is_err());
     assert!(Bimatrix::symmetric(a).is_err());
 }
+
+/// Regression (audit): the vertex-enumeration tolerance is relative to the
+/// payoffs while the polytope vertices scale like 1 / payoff, so large
+/// payoffs used to lose every equilibrium. Hawk-dove-like `[[0, s], [s, 0]]`
+/// has exactly the pure equilibria (1,2), (2,1) and the mixed (1/2, 1/2),
+/// for every scale s > 0.
+#[test]
+fn nash_enumeration_is_scale_invariant() {
+    for s in [1e-3, 1.0, 1e9, 1e150, 1e300] {
+        let a = Matrix::from_rows(&[[0.0, s], [s, 0.0]]).unwrap();
+        let comps = equilibria(&Bimatrix::symmetric(a).unwrap()).unwrap();
+        assert_eq!(comps.len(), 3, "s = {s}");
+        let mixed = comps
+            .iter()
+            .flat_map(|c| &c.extreme)
+            .find(|e| close(e.x[0], 0.5, 1e-12) && close(e.y[0], 0.5, 1e-12))
+            .unwrap_or_else(|| panic!("mixed equilibrium missing at s = {s}"));
+        assert!(close(mixed.payoffs.0 / s, 0.5, 1e-12), "s = {s}");
+    }
+}
+
+/// Regression (audit): `m` beyond `MAX_ROUNDS` is a typed error instead of
+/// an O(m) computation that never returns (`--m 4000000000`).
+#[test]
+fn stage_game_rounds_are_bounded() {
+    use shoal_games::reactive::MAX_ROUNDS;
+    let s = Reactive::new(0.5, 0.9, 0.2).unwrap();
+    assert!(StageGame::new(&[s, ALLC], 1.5, 1.0, MAX_ROUNDS).is_ok());
+    assert!(matches!(
+        StageGame::new(&[s, ALLC], 1.5, 1.0, MAX_ROUNDS + 1),
+        Err(GamesError::InvalidParameter { name: "m", .. })
+    ));
+}

@@ -256,3 +256,107 @@ fn table_5_1_bifurcations() {
     assert_eq!(ess_supports(6), vec![vec![1, 2]]); // k > 13/8: rho4
     assert!(bifurcation_table(&g, 1.0, 0.5, 10).is_err());
 }
+
+/// n = 4: the four reactive strategies ALLC, TFT, STFT, ALLD, and random
+/// 4x4 games: every ESS found resists sampled mutants, every reported rest
+/// point is a zero of the field.
+#[test]
+fn four_strategy_games() {
+    use rand_xoshiro::Xoshiro256PlusPlus;
+    use rand_xoshiro::rand_core::{Rng, SeedableRng};
+    let g = StageGame::new(
+        &shoal_games::reactive::parse_strategies("ALLC,TFT,STFT,ALLD").unwrap(),
+        1.5,
+        1.0,
+        5,
+    )
+    .unwrap();
+    for k in [0.2, 0.5, 0.9] {
+        let a = g.matrix(k).unwrap();
+        let r = Replicator::new(a.clone()).unwrap();
+        let sets = rest_points(&a).unwrap();
+        assert!(!sets.is_empty());
+        for s in &sets {
+            for v in &s.vertices {
+                assert!(r.field(v).iter().all(|f| f.abs() < 1e-9), "k={k} {v:?}");
+            }
+            assert_eq!(s.eigenvalues.len(), 3);
+        }
+    }
+    let mut rng = Xoshiro256PlusPlus::seed_from_u64(17);
+    let mut u = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+    let mut n_ess = 0;
+    for _ in 0..80 {
+        let rows: Vec<Vec<f64>> = (0..4)
+            .map(|_| (0..4).map(|_| (u() * 6.0).floor()).collect())
+            .collect();
+        let a = Matrix::from_rows(&rows).unwrap();
+        for s in rest_points(&a).unwrap() {
+            if s.class != RestClass::Ess {
+                continue;
+            }
+            n_ess += 1;
+            let p = &s.vertices[0];
+            for _ in 0..300 {
+                let mut q: Vec<f64> = (0..4).map(|_| u()).collect();
+                let sq: f64 = q.iter().sum();
+                q.iter_mut().for_each(|x| *x /= sq);
+                let eps = 1e-3 * u();
+                let r: Vec<f64> = p
+                    .iter()
+                    .zip(&q)
+                    .map(|(a, b)| (1.0 - eps) * a + eps * b)
+                    .collect();
+                let d = a.bilinear(p, &r) - a.bilinear(&r, &r);
+                assert!(d / (eps * eps) > -1e-6, "ESS {p:?} invaded in {rows:?}");
+            }
+        }
+    }
+    assert!(n_ess > 20, "{n_ess}");
+}
+
+/// Regression (audit): rest points and their classes are invariant under a
+/// positive rescaling of the payoffs (it rescales time in eq. 5.8), and the
+/// eigenvalues scale with it. Payoffs of order 1e9 used to lose the interior
+/// ESS, and 1e300 (e.g. `--k 1e300`) returned no rest point at all.
+#[test]
+fn rest_points_are_scale_invariant() {
+    let base = StageGame::thesis().matrix(0.45).unwrap();
+    let reference = rest_points(&base).unwrap();
+    assert_eq!(reference.len(), 6);
+    for s in [1e9, 1e150, 1e300] {
+        let data: Vec<f64> = base.data().iter().map(|v| v * s).collect();
+        let big = Matrix::from_row_major(3, 3, data).unwrap();
+        let sets = rest_points(&big).unwrap();
+        assert_eq!(sets.len(), reference.len(), "s = {s}");
+        for (r, b) in reference.iter().zip(&sets) {
+            assert_eq!(
+                (r.kind, r.class, r.nash, r.stable),
+                (b.kind, b.class, b.nash, b.stable)
+            );
+            for (u, v) in r.vertices.iter().zip(&b.vertices) {
+                assert!(near(u, v, 1e-9), "s = {s}: {u:?} vs {v:?}");
+            }
+            for (u, v) in r.eigenvalues.iter().zip(&b.eigenvalues) {
+                assert!((u.0 - v.0 / s).abs() <= 1e-9, "s = {s}: {u:?} vs {v:?}");
+            }
+        }
+    }
+    // Hawk-dove at 1e9: the interior ESS (1/2, 1/2) is found.
+    let hd = m(&[&[0.0, 1e9], &[1e9, 0.0]]);
+    let sets = rest_points(&hd).unwrap();
+    let ess = find(&sets, RestKind::Point, &[0.5, 0.5]).expect("interior rest point");
+    assert_eq!(ess.class, RestClass::Ess);
+}
+
+/// Regression (audit): payoffs so large that the field overflows used to
+/// give a CSV of NaN; now the integration reports a typed error.
+#[test]
+fn diverging_integration_is_an_error() {
+    let a = StageGame::thesis().matrix(1e300).unwrap();
+    let rep = Replicator::new(a).unwrap();
+    assert!(matches!(
+        rep.integrate(&[0.3, 0.3, 0.4], 1.0, 0.01, 10),
+        Err(shoal_games::GamesError::InvalidParameter { name: "dt", .. })
+    ));
+}

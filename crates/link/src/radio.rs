@@ -13,6 +13,36 @@
 //! skips). Every (sender, receiver) pair has its own Xoshiro256++ stream,
 //! seeded from (seed, sender, receiver) by SplitMix64, so results do not
 //! depend on the order other pairs are used in.
+//!
+//! ```
+//! use shoal_link::radio::{RadioConfig, SimRadio};
+//! use shoal_link::{BROADCAST, Decoder, MAX_WIRE, Message, Packet, Phase};
+//!
+//! let n_fish = 3;
+//! let mut cfg = RadioConfig::new(9600, 42);
+//! cfg.latency_ns = 5_000_000;
+//! let mut radio = SimRadio::new(n_fish, cfg).unwrap();
+//! let mut decoders = vec![Decoder::new(); n_fish];
+//! let mut heard = vec![0; n_fish];
+//! for step in 0..100u64 {
+//!     let t_ns = step * 10_000_000; // 10 ms steps
+//!     radio.advance(t_ns);
+//!     if step % 25 == 0 {
+//!         for k in 0..n_fish {
+//!             let phase = Phase::new(0.1 * step as f64, 1.0).unwrap();
+//!             let p = Packet::new(step as u8, k as u8, BROADCAST, Message::Phase(phase));
+//!             let mut buf = [0u8; MAX_WIRE];
+//!             let n = p.encode(&mut buf).unwrap();
+//!             radio.send(k, &buf[..n], t_ns).unwrap();
+//!         }
+//!     }
+//!     for j in 0..n_fish {
+//!         decoders[j].feed_packets(&radio.recv(j), |_| heard[j] += 1);
+//!     }
+//! }
+//! // 4 rounds, each fish hears the 2 others.
+//! assert_eq!(heard, vec![8, 8, 8]);
+//! ```
 
 use std::collections::VecDeque;
 

@@ -152,7 +152,20 @@ impl RobotFirmware {
     /// A robot in idle mode (zero amplitude) at time 0.
     pub fn new(cfg: RobotConfig) -> Result<Self> {
         cfg.validate()?;
+        if cfg.host == BROADCAST || cfg.host == cfg.session.id {
+            return Err(Error::Parameter(format!(
+                "host address {} must differ from the robot's ({}) and from 255",
+                cfg.host, cfg.session.id
+            )));
+        }
         let layer = TransitionLayer::default();
+        if let SafeAction::Gait { nu, x } = cfg.safe {
+            // A safe gait the transition layer (§3.1.4) rejects would only be
+            // found out when the host falls silent.
+            layer
+                .command(nu, x)
+                .map_err(|e| Error::Parameter(format!("safe gait (nu = {nu}, X = {x}): {e}")))?;
+        }
         let cpg = LinearCpg::new(stop_command(&layer)?).map_err(cpg_err)?;
         let mut session = Session::new(cfg.session.clone())?;
         session.set_mode(Mode::Idle);

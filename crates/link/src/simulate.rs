@@ -122,6 +122,19 @@ pub fn simulate_link<W: Write + Seek>(
             )));
         }
     }
+    if let Some(t) = cfg.host_silent_after_s
+        && !(t.is_finite() && t >= 0.0)
+    {
+        return Err(Error::Parameter(format!(
+            "host silent after {t} s is invalid (need a time >= 0)"
+        )));
+    }
+    if cfg.radio.latency_ns > 60_000_000_000 {
+        return Err(Error::Parameter(format!(
+            "latency {} ns is above 60 s",
+            cfg.radio.latency_ns
+        )));
+    }
     let mut radio = SimRadio::new(cfg.fish + 1, cfg.radio.clone())?;
     let mut hcfg = cfg.host.clone();
     hcfg.id = 0;

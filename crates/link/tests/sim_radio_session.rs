@@ -111,3 +111,61 @@ fn logged_run_is_deterministic_mcap() {
     assert_eq!(tel, 31); // t = 0, 0.1, ..., 3.0 s
     assert!(msgs.iter().any(|m| m.channel.topic == "/link/rx"));
 }
+
+/// Regression (audit): a NaN or negative "host silent after" time used to
+/// run silently as if the host never spoke, and an absurd latency was
+/// accepted; both are parameter errors now.
+#[test]
+fn invalid_silence_time_and_latency_are_errors() {
+    for t in [f64::NAN, -1.0, f64::INFINITY] {
+        let mut cfg = SimLinkConfig::new(1, 1.0, 1);
+        cfg.host_silent_after_s = Some(t);
+        assert!(
+            matches!(
+                simulate_link_unlogged(&cfg),
+                Err(shoal_link::Error::Parameter(_))
+            ),
+            "{t}"
+        );
+    }
+    let mut cfg = SimLinkConfig::new(1, 1.0, 1);
+    cfg.radio.latency_ns = u64::MAX;
+    assert!(matches!(
+        simulate_link_unlogged(&cfg),
+        Err(shoal_link::Error::Parameter(_))
+    ));
+    let mut cfg = SimLinkConfig::new(1, 1.0, 1);
+    cfg.host_silent_after_s = Some(0.0);
+    assert!(simulate_link_unlogged(&cfg).is_ok());
+}
+
+/// Regression (audit): a robot whose host address is its own or broadcast,
+/// or whose safe gait the transition layer rejects (found out only when the
+/// host fell silent), was accepted at start-up.
+#[test]
+fn robot_config_is_checked_at_start_up() {
+    use shoal_link::robot::{RobotConfig, RobotFirmware, SafeAction};
+    let ok = RobotConfig::new(3);
+    assert!(RobotFirmware::new(ok.clone()).is_ok());
+    let mut c = ok.clone();
+    c.host = 3;
+    assert!(matches!(
+        RobotFirmware::new(c),
+        Err(shoal_link::Error::Parameter(_))
+    ));
+    let mut c = ok.clone();
+    c.host = 255;
+    assert!(matches!(
+        RobotFirmware::new(c),
+        Err(shoal_link::Error::Parameter(_))
+    ));
+    let mut c = ok.clone();
+    c.safe = SafeAction::Gait { nu: 100.0, x: 0.0 };
+    assert!(matches!(
+        RobotFirmware::new(c),
+        Err(shoal_link::Error::Parameter(_))
+    ));
+    let mut c = ok;
+    c.safe = SafeAction::Gait { nu: 1.0, x: 0.2 };
+    assert!(RobotFirmware::new(c).is_ok());
+}

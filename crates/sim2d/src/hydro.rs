@@ -77,15 +77,13 @@ impl SegmentStrips {
     }
 }
 
-#[allow(clippy::too_many_arguments)]
 fn strips_over(
     x_start: f64,
     x_end: f64,
     n: usize,
     depth: impl Fn(f64) -> f64,
     perimeter: impl Fn(f64) -> f64,
-    cn: f64,
-    ca: f64,
+    (cn, ca): (f64, f64),
     hydro: &HydroParams,
 ) -> Vec<Strip> {
     let len = x_end - x_start;
@@ -123,8 +121,7 @@ pub fn build_strips(body: &BodyParams, hydro: &HydroParams) -> [SegmentStrips; 4
         n,
         |u| hd * head_profile(u),
         |u| 2.0 * (hd + hw) * head_profile(u),
-        hydro.cn_body,
-        hydro.ca_body,
+        (hydro.cn_body, hydro.ca_body),
         hydro,
     );
     let mut links: Vec<SegmentStrips> = Vec::with_capacity(3);
@@ -143,8 +140,7 @@ pub fn build_strips(body: &BodyParams, hydro: &HydroParams) -> [SegmentStrips; 4
             n,
             |u| d0 + (d1 - d0) * u,
             |u| 2.0 * (d0 + (d1 - d0) * u + w),
-            hydro.cn_body,
-            hydro.ca_body,
+            (hydro.cn_body, hydro.ca_body),
             hydro,
         );
         if i == 2 {
@@ -155,8 +151,7 @@ pub fn build_strips(body: &BodyParams, hydro: &HydroParams) -> [SegmentStrips; 4
                 n,
                 |u| r + (t - r) * u,
                 |u| 2.0 * (r + (t - r) * u),
-                hydro.cn_fin,
-                hydro.ca_fin,
+                (hydro.cn_fin, hydro.ca_fin),
                 hydro,
             ));
         }

@@ -17,6 +17,7 @@ pub mod params;
 pub mod render;
 pub mod run;
 pub mod scenario;
+pub mod tune;
 pub mod world;
 
 pub use cpg_gait::CpgGait;

@@ -64,6 +64,10 @@ fn line(
 
 /// Trail length in the scene (frames).
 const TRAIL: usize = 250;
+/// The trails are rewritten every this many frames (they persist between).
+const TRAIL_EVERY: usize = 10;
+/// Trail points are every this many frames.
+const TRAIL_STRIDE: usize = 5;
 
 /// Writes the run's MCAP log to any seekable writer.
 pub fn write_mcap<W: std::io::Write + std::io::Seek>(out: &RunOutput, w: W) -> Result<W, SimError> {
@@ -213,26 +217,34 @@ pub fn write_mcap<W: std::io::Write + std::io::Seek>(out: &RunOutput, w: W) -> R
                 ..Default::default()
             });
         }
+        let trail_due = fi % TRAIL_EVERY == 0 || fi + 1 == out.frames.len();
         let from = fi.saturating_sub(TRAIL);
         for (i, fish) in f.fish.iter().enumerate() {
-            let trail: Vec<_> = out.frames[from..=fi]
-                .iter()
-                .filter_map(|g| g.fish.get(i).map(|x| pt([x.pose.x, x.pose.y])))
-                .collect();
-            let mut faded = colour(i);
-            faded.a = 0.5;
+            if trail_due {
+                let trail: Vec<_> = out.frames[from..=fi]
+                    .iter()
+                    .step_by(TRAIL_STRIDE)
+                    .filter_map(|g| g.fish.get(i).map(|x| pt([x.pose.x, x.pose.y])))
+                    .collect();
+                let mut faded = colour(i);
+                faded.a = 0.5;
+                entities.push(foxglove::SceneEntity {
+                    timestamp: foxglove::Time::from_ns(t),
+                    frame_id: "tank".into(),
+                    id: format!("fish_{i}_trail"),
+                    lines: vec![line(trail, 0.005, faded)],
+                    ..Default::default()
+                });
+            }
             entities.push(foxglove::SceneEntity {
                 timestamp: foxglove::Time::from_ns(t),
                 frame_id: "tank".into(),
                 id: format!("fish_{i}"),
-                lines: vec![
-                    line(
-                        fish.outline.iter().map(|&p| pt(p)).collect(),
-                        0.02,
-                        colour(i),
-                    ),
-                    line(trail, 0.005, faded),
-                ],
+                lines: vec![line(
+                    fish.outline.iter().map(|&p| pt(p)).collect(),
+                    0.02,
+                    colour(i),
+                )],
                 ..Default::default()
             });
         }

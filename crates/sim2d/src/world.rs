@@ -642,7 +642,12 @@ impl World {
             c = hydro::add(c, hydro::scale(p, mm));
             m += mm;
         }
-        Some(hydro::scale(c, 1.0 / m))
+        if m > 0.0 {
+            Some(hydro::scale(c, 1.0 / m))
+        } else {
+            // Mass properties are computed by rapier at the first step.
+            Some(v2(self.bodies[f.bodies[0]].translation()))
+        }
     }
 
     /// The outline points of fish `i`: nose, joints 1..3, fin root, trailing
@@ -701,6 +706,16 @@ impl World {
         Ok(())
     }
 
+    /// Computes and applies the gaits', servos' and hydrodynamic forces of
+    /// every fish without stepping the physics (for benchmarks; [`World::step`]
+    /// does this itself).
+    pub fn apply_forces(&mut self) {
+        let dt = self.dt;
+        for fi in 0..self.fish.len() {
+            self.apply_fish_forces(fi, dt);
+        }
+    }
+
     /// Runs `n` steps.
     pub fn run_steps(&mut self, n: u64) -> Result<(), SimError> {
         for _ in 0..n {
@@ -709,7 +724,6 @@ impl World {
         Ok(())
     }
 
-    #[allow(clippy::needless_range_loop)]
     fn apply_fish_forces(&mut self, fi: usize, dt: f64) {
         let f = &mut self.fish[fi];
         for h in f.bodies {
@@ -720,13 +734,13 @@ impl World {
         // Servos (section 2.1) tracking the CPG's theta_i.
         let targets = f.gait.step(dt);
         f.targets = targets;
-        for j in 0..3 {
+        for (j, &target) in targets.iter().enumerate() {
             let (parent, child) = (&self.bodies[f.bodies[j]], &self.bodies[f.bodies[j + 1]]);
             let ang = wrap(child.rotation().angle() as f64 - parent.rotation().angle() as f64);
             let spd = child.angvel() as f64 - parent.angvel() as f64;
             // Servo works in the CPG's sign convention.
             let servo = &f.params.servos[j];
-            let drive = servo.drive_torque(targets[j], JOINT_SIGN * ang, JOINT_SIGN * spd);
+            let drive = servo.drive_torque(target, JOINT_SIGN * ang, JOINT_SIGN * spd);
             f.angles[j] = JOINT_SIGN * ang;
             f.torques[j] = drive - servo.back_emf_damping() * JOINT_SIGN * spd;
             // The back-EMF part is the multibody's implicit joint damping.

@@ -109,3 +109,40 @@ fn outputs_render_and_log() {
     // Two command events.
     assert_eq!(out.events.iter().filter(|e| e.kind == "command").count(), 2);
 }
+
+#[test]
+fn tune_finds_a_reproducible_gait_and_a_loadable_table() {
+    use shoal_sim2d::FishParams;
+    use shoal_sim2d::tune::{TuneSettings, gait_speed, to_table, tune};
+    let s = TuneSettings {
+        freqs: vec![1.0, 2.5],
+        particles: 4,
+        iterations: 3,
+        duration: 3.0,
+        settle: 1.5,
+        ..TuneSettings::default()
+    };
+    let p = FishParams::default();
+    let rows = tune(&p, &s, &|_| {}).unwrap();
+    assert_eq!(rows.len(), 2);
+    for r in &rows {
+        // APSO keeps the best: the per-iteration best never decreases.
+        assert!(r.history.windows(2).all(|w| w[1] >= w[0]));
+        // The reported speed is the simulator's speed of the reported gait.
+        let x = [
+            r.amplitudes[0],
+            r.amplitudes[1],
+            r.amplitudes[2],
+            r.biases[0],
+            r.biases[1],
+        ];
+        assert_eq!(gait_speed(&p, r.freq, &x, &s).unwrap(), r.speed);
+        assert!(r.speed > 0.05);
+    }
+    let table = to_table(&rows).unwrap();
+    let text = table.to_toml_string();
+    let back = shoal_cpg::SpeedTable::<f64>::from_toml_str(&text).unwrap();
+    assert_eq!(back.rows().len(), 2);
+    // Same seed, same result, whatever the thread count.
+    assert_eq!(tune(&p, &s, &|_| {}).unwrap(), rows);
+}

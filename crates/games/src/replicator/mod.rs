@@ -129,7 +129,8 @@ impl Replicator {
     /// with classical RK4 steps of `dt`, projecting each step back onto the
     /// simplex (clamping round-off negatives, renormalising), and records
     /// every `every`-th step. Faces are invariant, so the projection only
-    /// removes round-off (its size is O(dt^5) per step).
+    /// removes round-off (its size is O(dt^5) per step). A step whose result
+    /// is not finite (payoffs too large for `dt`) is an error.
     pub fn integrate(
         &self,
         x0: &[f64],
@@ -176,6 +177,14 @@ impl Replicator {
                 }
             }
             let sum: f64 = x.iter().sum();
+            if !(sum.is_finite() && sum > 0.0) {
+                // Payoffs so large that the field overflows, or dt far
+                // outside RK4's stability region for them.
+                return Err(GamesError::InvalidParameter {
+                    name: "dt",
+                    reason: "the integration diverged: dt is too large for these payoffs",
+                });
+            }
             for v in x.iter_mut() {
                 *v /= sum;
             }

@@ -207,6 +207,43 @@ pub fn rest_points(a: &Matrix) -> Result<Vec<RestSet>, GamesError> {
             reason: "rest-point enumeration supports n <= 10",
         });
     }
+    // The rest points and their classes are invariant under a positive
+    // rescaling of A (it only rescales time in eq. 5.8), but the tolerances
+    // below compare simplex coordinates with `1e-9 * max|a_ij|`. Divide A by
+    // a power of two (exact in floating point) so that max|a_ij| < 2, and
+    // scale the eigenvalues back at the end: without this, payoffs of order
+    // 1e9 lose every interior rest point and 1e300 overflows.
+    let factor = pow2_factor(a.scale());
+    let scaled;
+    let a = if factor > 1.0 {
+        let data = a.data().iter().map(|v| v / factor).collect();
+        scaled = Matrix::from_row_major(n, n, data)?;
+        &scaled
+    } else {
+        a
+    };
+    let mut out = rest_points_normalized(a, n)?;
+    if factor > 1.0 {
+        for r in &mut out {
+            for e in &mut r.eigenvalues {
+                e.0 *= factor;
+                e.1 *= factor;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The largest power of two not above `scale` (1 for `scale <= 1`).
+fn pow2_factor(scale: f64) -> f64 {
+    let mut f = 1.0_f64;
+    while f * 2.0 <= scale {
+        f *= 2.0;
+    }
+    f
+}
+
+fn rest_points_normalized(a: &Matrix, n: usize) -> Result<Vec<RestSet>, GamesError> {
     let rep = Replicator::new(a.clone())?;
     let eps = tol_for(a);
     let mut out: Vec<RestSet> = Vec::new();

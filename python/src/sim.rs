@@ -1,0 +1,183 @@
+//! Bindings of `shoal-sim2d`: run a scenario (TOML text) and get the
+//! trajectories and events as numpy arrays; one-fish speed / radius
+//! measurements for the calibration curves.
+
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::errors::{self, Kind};
+use shoal_sim2d::{CpgGait, FishParams, Quiet, Scenario, SimError};
+
+fn to_py(e: SimError) -> PyErr {
+    match e {
+        SimError::Scenario { .. } => errors::error(Kind::Parse, e.to_string()),
+        _ => errors::parameter(e.to_string()),
+    }
+}
+
+/// Runs a scenario given as TOML text and returns a dict of numpy arrays
+/// (see `shoal.sim.run`).
+#[pyfunction]
+#[pyo3(signature = (toml, file = "<string>", mcap = None, png = None))]
+fn sim_run<'py>(
+    py: Python<'py>,
+    toml: &str,
+    file: &str,
+    mcap: Option<String>,
+    png: Option<String>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let mut s = Scenario::from_toml_str(toml, file).map_err(to_py)?;
+    if mcap.is_some() {
+        s.output.mcap = mcap;
+    }
+    if png.is_some() {
+        s.output.png = png;
+    }
+    let out = py
+        .detach(|| -> Result<_, SimError> {
+            let out = shoal_sim2d::run(&s, &mut Quiet)?;
+            if let Some(p) = &s.output.mcap {
+                shoal_sim2d::log::write_mcap_file(&out, p)?;
+            }
+            if let Some(p) = &s.output.png {
+                let b = shoal_sim2d::render::render_png(&out, 300.0)?;
+                std::fs::write(p, b).map_err(|e| SimError::io(p, e))?;
+            }
+            Ok(out)
+        })
+        .map_err(to_py)?;
+    let d = PyDict::new(py);
+    let summary =
+        serde_json::to_string(&out.summary).map_err(|e| errors::parameter(e.to_string()))?;
+    d.set_item("summary_json", summary)?;
+    let nf = out.frames.len();
+    let nfish = out.frames.first().map(|f| f.fish.len()).unwrap_or(0);
+    let t: Vec<f64> = out.frames.iter().map(|f| f.t).collect();
+    d.set_item("t", t.into_pyarray(py))?;
+    let mut pose = Vec::with_capacity(nf * nfish * 3);
+    let mut com = Vec::with_capacity(nf * nfish * 2);
+    let mut joints = Vec::with_capacity(nf * nfish * 3);
+    let mut targets = Vec::with_capacity(nf * nfish * 3);
+    let mut phases = Vec::with_capacity(nf * nfish * 3);
+    let mut command = Vec::with_capacity(nf * nfish * 2);
+    for f in &out.frames {
+        for x in &f.fish {
+            pose.extend([x.pose.x, x.pose.y, x.pose.heading]);
+            com.extend(x.com);
+            joints.extend(x.joints);
+            targets.extend(x.targets);
+            phases.extend(x.phases);
+            command.extend([x.command.0, x.command.1]);
+        }
+    }
+    let arr3 = |v: Vec<f64>, k: usize| -> PyResult<Bound<'py, PyArray3<f64>>> {
+        v.into_pyarray(py)
+            .reshape([nf, nfish, k])
+            .map_err(|e| errors::parameter(e.to_string()))
+    };
+    d.set_item("pose", arr3(pose, 3)?)?;
+    d.set_item("com", arr3(com, 2)?)?;
+    d.set_item("joints", arr3(joints, 3)?)?;
+    d.set_item("targets", arr3(targets, 3)?)?;
+    d.set_item("phases", arr3(phases, 3)?)?;
+    d.set_item("command", arr3(command, 2)?)?;
+    let obstacle: Vec<f64> = out
+        .frames
+        .iter()
+        .filter_map(|f| f.obstacle.map(|p| [f.t, p.x, p.y, p.heading]))
+        .flatten()
+        .collect();
+    let no = obstacle.len() / 4;
+    let arr2 = |v: Vec<f64>, r: usize, k: usize| -> PyResult<Bound<'py, PyArray2<f64>>> {
+        v.into_pyarray(py)
+            .reshape([r, k])
+            .map_err(|e| errors::parameter(e.to_string()))
+    };
+    d.set_item("obstacle", arr2(obstacle, no, 4)?)?;
+    let cam: Vec<f64> = out
+        .camera
+        .iter()
+        .flat_map(|o| [o.t, o.fish as f64, o.x, o.y, o.heading, o.speed])
+        .collect();
+    let nc = cam.len() / 6;
+    d.set_item("camera", arr2(cam, nc, 6)?)?;
+    let tasks: Vec<f64> = out
+        .tasks
+        .iter()
+        .flat_map(|t| {
+            [
+                t.index as f64,
+                t.initiator.map(|i| i as f64).unwrap_or(-1.0),
+                t.n_c as f64,
+                t.n_b as f64,
+                if t.success { 1.0 } else { 0.0 },
+                t.time,
+            ]
+        })
+        .collect();
+    let nt = tasks.len() / 6;
+    d.set_item("tasks", arr2(tasks, nt, 6)?)?;
+    let events: Vec<(f64, String, i64, String)> = out
+        .events
+        .iter()
+        .map(|e| {
+            (
+                e.t,
+                e.kind.clone(),
+                e.fish.map(|f| f as i64).unwrap_or(-1),
+                e.text.clone(),
+            )
+        })
+        .collect();
+    d.set_item("events", events)?;
+    Ok(d)
+}
+
+/// One fish in open water under a constant (freq, offset) command: returns
+/// (speed m/s, radius m, yaw rate rad/s, joint amplitudes) after `settle` s.
+#[pyfunction]
+#[pyo3(signature = (freq, offset, duration = 12.0, settle = 6.0, dt = 1e-3))]
+fn sim_measure<'py>(
+    py: Python<'py>,
+    freq: f64,
+    offset: f64,
+    duration: f64,
+    settle: f64,
+    dt: f64,
+) -> PyResult<(f64, f64, f64, Bound<'py, PyArray1<f64>>)> {
+    let m = py
+        .detach(|| {
+            let g = Box::new(CpgGait::new()?);
+            shoal_sim2d::measure::measure(
+                &FishParams::default(),
+                g,
+                freq,
+                offset,
+                duration,
+                settle,
+                dt,
+            )
+        })
+        .map_err(to_py)?;
+    Ok((
+        m.speed,
+        m.radius,
+        m.yaw_rate,
+        m.joint_amplitudes.to_vec().into_pyarray(py),
+    ))
+}
+
+/// The shipped scenario files' default (the `cargo run` demo), as TOML.
+#[pyfunction]
+fn sim_default_scenario() -> &'static str {
+    include_str!("../../scenarios/default.toml")
+}
+
+/// Registers the simulator's functions.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(sim_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_measure, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_default_scenario, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,123 @@
+//! `shoal tune`: APSO gait tuning on the simulator (thesis section 3.2).
+
+use std::sync::Mutex;
+
+use shoal_sim2d::FishParams;
+use shoal_sim2d::tune::{TuneSettings, to_table, tune};
+
+use super::{CliError, CliResult};
+
+/// Arguments of `shoal tune`.
+#[derive(Debug, clap::Args)]
+pub struct TuneArgs {
+    /// Where to write the speed table (TOML, loadable by the transition layer).
+    #[arg(long, default_value = "scenarios/speed_table_sim.toml")]
+    pub out: String,
+    /// Lowest frequency, Hz.
+    #[arg(long, default_value_t = 0.5)]
+    pub min_freq: f64,
+    /// Highest frequency, Hz.
+    #[arg(long, default_value_t = 3.0)]
+    pub max_freq: f64,
+    /// Frequency step, Hz.
+    #[arg(long, default_value_t = 0.25)]
+    pub step: f64,
+    /// Particles (thesis: 10).
+    #[arg(long, default_value_t = 10)]
+    pub particles: usize,
+    /// APSO iterations (thesis: 12).
+    #[arg(long, default_value_t = 12)]
+    pub iterations: usize,
+    /// Simulated seconds per fitness evaluation.
+    #[arg(long, default_value_t = 8.0)]
+    pub duration: f64,
+    /// Master seed.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `shoal tune ...`.
+pub fn run(a: TuneArgs) -> CliResult {
+    for (n, v) in [
+        ("min-freq", a.min_freq),
+        ("max-freq", a.max_freq),
+        ("step", a.step),
+        ("duration", a.duration),
+    ] {
+        if !v.is_finite() || v <= 0.0 {
+            return Err(CliError::Usage(format!("--{n} must be finite and > 0")));
+        }
+    }
+    if a.max_freq < a.min_freq {
+        return Err(CliError::Usage("--max-freq must be >= --min-freq".into()));
+    }
+    let n = ((a.max_freq - a.min_freq) / a.step + 1e-9).floor() as usize + 1;
+    if n > 64 {
+        return Err(CliError::Usage("at most 64 frequencies".into()));
+    }
+    let settings = TuneSettings {
+        freqs: (0..n).map(|k| a.min_freq + a.step * k as f64).collect(),
+        particles: a.particles,
+        iterations: a.iterations,
+        duration: a.duration,
+        settle: a.duration / 2.0,
+        seed: a.seed,
+        ..TuneSettings::default()
+    };
+    let bar = Mutex::new(if a.quiet {
+        None
+    } else {
+        let b = indicatif::ProgressBar::new(n as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "tuning {bar:40} {pos}/{len} frequencies {elapsed} (eta {eta})",
+            )
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+        Some(b)
+    });
+    let progress = |_k: usize| {
+        if let Ok(b) = bar.lock()
+            && let Some(b) = b.as_ref()
+        {
+            b.inc(1);
+        }
+    };
+    let rows = tune(&FishParams::default(), &settings, &progress)
+        .map_err(|e| CliError::Core(e.to_string()))?;
+    if let Ok(b) = bar.lock()
+        && let Some(b) = b.as_ref()
+    {
+        b.finish_and_clear();
+    }
+    if rows.len() < 2 {
+        return Err(CliError::Usage(
+            "a speed table needs at least two frequencies".into(),
+        ));
+    }
+    let table = to_table(&rows).map_err(|e| CliError::Core(e.to_string()))?;
+    let mut text = String::from(
+        "# Speed table tuned by `shoal tune` (APSO, thesis section 3.2) on the\n\
+         # simulator shoal-sim2d; load with SpeedTable::load / the transition layer.\n",
+    );
+    text.push_str(&table.to_toml_string());
+    std::fs::write(&a.out, text).map_err(|e| CliError::io(a.out.clone(), e))?;
+    println!("freq_hz  speed_cm_s  R1     R2     R3     phi12   phi13");
+    for r in &rows {
+        println!(
+            "{:<8.2} {:<11.1} {:.3}  {:.3}  {:.3}  {:+.3}  {:+.3}",
+            r.freq,
+            r.speed * 100.0,
+            r.amplitudes[0],
+            r.amplitudes[1],
+            r.amplitudes[2],
+            r.biases[0],
+            r.biases[1]
+        );
+    }
+    println!("speed table: {}", a.out);
+    Ok(())
+}

@@ -1,0 +1,43 @@
+//! The command line's error contract: anything that does not parse is one
+//! line on stderr and exit status 2; `--help` and `--version` succeed.
+
+use std::process::Command;
+
+fn shoal(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(args)
+        .output()
+        .expect("run the shoal binary");
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn unparsable_command_lines_are_one_line_and_exit_2() {
+    for args in [
+        &["bogus"][..],
+        &["cpg", "--freq", "abc"],
+        &["cpg", "--model", "foo"],
+        &["cpg", "--frq", "1"],
+    ] {
+        let (code, _, err) = shoal(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.starts_with("shoal: error: "), "{args:?}: {err}");
+    }
+    let (_, _, err) = shoal(&["cpg", "--model", "foo"]);
+    assert!(err.contains("linear"), "names the possible values: {err}");
+}
+
+#[test]
+fn help_and_version_succeed() {
+    let (code, out, _) = shoal(&["--help"]);
+    assert_eq!(code, Some(0));
+    assert!(out.contains("Usage"));
+    let (code, out, _) = shoal(&["--version"]);
+    assert_eq!(code, Some(0));
+    assert!(out.contains(env!("CARGO_PKG_VERSION")));
+}
