@@ -12,6 +12,7 @@ use clap::error::ErrorKind;
 mod cli;
 
 fn main() -> ExitCode {
+    quiet_on_closed_stdout();
     let args = match cli::Cli::try_parse() {
         Ok(args) => args,
         Err(err) => return parse_failure(err),
@@ -56,4 +57,24 @@ fn parse_failure(err: clap::Error) -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// A reader that closes the pipe early (`shoal ... | head`) ends the process
+/// quietly with the shell's SIGPIPE status (141), as a C program would, instead
+/// of the panic that `println!` raises on `EPIPE`. Every other panic is
+/// reported by the default hook.
+fn quiet_on_closed_stdout() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let message = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if message.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info)
+    }));
 }

@@ -41,3 +41,25 @@ fn help_and_version_succeed() {
     assert_eq!(code, Some(0));
     assert!(out.contains(env!("CARGO_PKG_VERSION")));
 }
+
+#[test]
+fn a_closed_stdout_ends_quietly() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shoal"))
+        .args(["cpg", "--duration", "50", "--dt", "0.0001"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("run the shoal binary");
+    let mut stdout = child.stdout.take().expect("stdout");
+    let mut first = [0u8; 64];
+    stdout.read_exact(&mut first).expect("some CSV");
+    drop(stdout); // the reader goes away, as `| head` does
+    let out = child.wait_with_output().expect("wait");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    // The CSV writer stops quietly (0); output through `println!` ends with
+    // the SIGPIPE status (141) from the panic hook in main.rs.
+    assert!(matches!(out.status.code(), Some(0 | 141)), "{err}");
+}

@@ -142,10 +142,21 @@ fn scenario_file_runs_and_same_seed_gives_same_bytes() {
 
 #[test]
 fn default_scenario_writes_mcap_and_png() {
-    let dir = tmp("default");
+    // `shoal sim default` and `shoal` with no arguments (what `cargo run
+    // --release` runs) are the same scenario.
+    for (name, args) in [
+        ("default", &["sim", "default", "--quiet"][..]),
+        ("no-arguments", &[][..]),
+    ] {
+        default_run_writes_mcap_and_png(name, args);
+    }
+}
+
+fn default_run_writes_mcap_and_png(name: &str, args: &[&str]) {
+    let dir = tmp(name);
     std::fs::create_dir_all(&dir).unwrap();
     let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .args(["sim", "default", "--quiet"])
+        .args(args)
         .current_dir(&dir)
         .output()
         .unwrap();

@@ -48,6 +48,10 @@ Schedule file: [[command]] entries with t (first at 0), freq, and optional ampli
 offsets or direction, clamp; an entry applies from the first sample time >= t (docs/cpg.md).
 Example: shoal cpg --model linear --freq 1.0 --amplitudes 0.5,0.5,0.5 --biases=-0.7,-1.6 --offsets 0,0,0 --duration 5 --dt 0.001")]
 pub struct CpgArgs {
+    /// Print the Fig. 3.5 behaviour-sequence demo (transition layer -> linear
+    /// CPG) instead of CSV; every other option is ignored.
+    #[arg(long)]
+    pub demo: bool,
     /// CPG model.
     #[arg(long, value_enum, default_value = "linear")]
     pub model: ModelArg,
@@ -243,6 +247,9 @@ fn report_clamp(t: f64, clamp: &shoal_cpg::Clamp<f64>) {
 
 /// Runs `shoal cpg`.
 pub fn run(args: CpgArgs) -> CliResult {
+    if args.demo {
+        return default_demo();
+    }
     let model = model_of(&args)?;
     let layer = layer_of(&args)?;
     let schedule = match &args.schedule {

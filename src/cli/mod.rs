@@ -88,7 +88,8 @@ pub enum Command {
     Tune(tune::TuneArgs),
 }
 
-/// Runs the chosen subcommand; with none, the default demo.
+/// Runs the chosen subcommand; with none, the simulator's default scenario
+/// (`scenarios/default.toml`).
 pub fn run(cli: Cli) -> CliResult {
     match cli.command {
         Some(Command::Cpg(args)) => cpg::run(args),
@@ -98,6 +99,6 @@ pub fn run(cli: Cli) -> CliResult {
         Some(Command::Games(args)) => games::run(args),
         Some(Command::Link(args)) => link::run(args),
         Some(Command::Robot(args)) => robot::run(args),
-        None => cpg::default_demo(),
+        None => sim::default_demo(),
     }
 }
