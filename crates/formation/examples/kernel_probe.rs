@@ -32,17 +32,42 @@ fn main() {
         let step = t.elapsed().as_secs_f64() / (reps * n) as f64 * 1e9;
         let cpu = (cpu_ns() - c0) / (reps * n) as f64;
         let x = theta.clone();
-        let mut out = vec![[0.0; 2]; n];
+        let (mut sin, mut cos) = (vec![0.0; n], vec![0.0; n]);
         let t = Instant::now();
         for _ in 0..reps {
-            for (xb, ob) in black_box(&x).chunks(256).zip(out.chunks_mut(256)) {
-                sincos_block(xb, ob);
+            for ((xb, sb), cb) in black_box(&x)
+                .chunks(256)
+                .zip(sin.chunks_mut(256))
+                .zip(cos.chunks_mut(256))
+            {
+                sincos_block(xb, sb, cb);
             }
-            black_box(&mut out);
+            black_box((&mut sin, &mut cos));
         }
         let sc = t.elapsed().as_secs_f64() / (reps * n) as f64 * 1e9;
+        struct Pass<'a>(&'a [f64], &'a mut [f64], &'a mut [f64]);
+        impl pulp::WithSimd for Pass<'_> {
+            type Output = ();
+            #[inline(always)]
+            fn with_simd<S: pulp::Simd>(self, _s: S) {
+                for ((xb, sb), cb) in self
+                    .0
+                    .chunks(256)
+                    .zip(self.1.chunks_mut(256))
+                    .zip(self.2.chunks_mut(256))
+                {
+                    sincos_block(xb, sb, cb);
+                }
+            }
+        }
+        let t = Instant::now();
+        for _ in 0..reps {
+            pulp::Arch::new().dispatch(Pass(black_box(&x), &mut sin, &mut cos));
+            black_box((&mut sin, &mut cos));
+        }
+        let scd = t.elapsed().as_secs_f64() / (reps * n) as f64 * 1e9;
         println!(
-            "round {round}: rk4 step {step:.2} ns/osc wall, {cpu:.2} ns/osc cpu, sincos_block (no dispatch) {sc:.2} ns/elem"
+            "round {round}: rk4 step {step:.2} ns/osc wall, {cpu:.2} ns/osc cpu, sincos_block (no dispatch) {sc:.2} ns/elem, dispatched {scd:.2} ns/elem"
         );
     }
 }

@@ -4,8 +4,12 @@
 //!
 //! The right-hand side uses sin(a - b) = sin a cos b - cos a sin b: one
 //! sine/cosine pair per node and stage ([`crate::math::sincos_block`],
-//! vectorized), then a CSR gather of the neighbours' `[sin, cos]` pairs,
-//! so a stage costs O(n + |E|) with no per-edge transcendental.
+//! vectorized, into two arrays), then a gather of the neighbours' sines
+//! and cosines, so a stage costs O(n + |E|) with no per-edge
+//! transcendental. Graphs of in-degree <= 4 use padded rows with a gather
+//! plan: groups of 8 nodes whose k-th neighbours sit at one common offset
+//! (most of a diamond lattice) read them with contiguous vector loads,
+//! the others with (AVX-512/AVX2) gathers.
 //!
 //! * [`Rk4`]: classical RK4 with a preallocated workspace; a step makes no
 //!   allocation. Per step: one pure sine/cosine pass, three fused passes
@@ -28,14 +32,20 @@ use crate::onboard::{PhaseLaw, velocity_from_sums};
 /// Nodes per parallel work item (a multiple of [`BLOCK`]).
 pub const CHUNK: usize = 8 * 1024;
 
+/// Smallest n for which [`Parallelism::Rayon`] splits the passes. An RK4
+/// step is five passes, each a rayon fork-join; on the 2-core VM of
+/// docs/performance.md a fork-join costs ~30 us, more than a pass over
+/// 10^4 nodes (~28 us), so smaller graphs run serially.
+pub const PARALLEL_MIN: usize = 64 * 1024;
+
 /// Serial or rayon-parallel passes (identical results either way).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Parallelism {
     /// One thread.
     #[default]
     Serial,
-    /// rayon, in fixed chunks of [`CHUNK`] nodes; graphs with n <= CHUNK
-    /// run serially. Without the `std` feature this is the same as `Serial`.
+    /// rayon, in fixed chunks of [`CHUNK`] nodes; graphs with
+    /// n < [`PARALLEL_MIN`] run serially. Without the `std` feature this is the same as `Serial`.
     Rayon,
 }
 
@@ -44,16 +54,20 @@ pub enum Parallelism {
 pub struct PhaseModel {
     graph: Graph,
     law: PhaseLaw,
+    /// The neighbour gather plan of the padded rows (empty without them).
+    plan: GatherPlan,
 }
 
 impl PhaseModel {
     /// The model of eq. (4.4) with gain: frequency `omega` (finite), gain
     /// `gamma > 0`.
     pub fn new(graph: Graph, omega: f64, gamma: f64) -> Result<Self> {
-        Ok(Self {
-            graph,
-            law: PhaseLaw::new(omega, gamma)?,
-        })
+        let law = PhaseLaw::new(omega, gamma)?;
+        let plan = match graph.ell() {
+            Some((width, rows)) if graph.len() >= PLAN_MIN => gather_plan(width, rows, graph.len()),
+            _ => GatherPlan::default(),
+        };
+        Ok(Self { graph, law, plan })
     }
 
     /// The neighbour graph.
@@ -100,9 +114,9 @@ impl PhaseModel {
                 got: out.len(),
             });
         }
-        let mut sc = vec![[0.0; 2]; self.len() + 1];
-        sincos_pass(theta, &mut sc[..self.len()], Parallelism::Serial);
-        derivative_pass(self, &sc, out, Parallelism::Serial);
+        let mut tables = Tables::new(self.len());
+        sincos_pass(theta, &mut tables, Parallelism::Serial);
+        derivative_pass(self, &tables, out, Parallelism::Serial);
         Ok(())
     }
 }
@@ -112,7 +126,7 @@ macro_rules! for_chunks {
     ($par:expr, $n:expr, ($($buf:expr),+), |$c:ident, ($($v:ident),+)| $body:block) => {{
         #[cfg(feature = "std")]
         {
-            if $par == Parallelism::Rayon && $n > CHUNK {
+            if $par == Parallelism::Rayon && $n >= PARALLEL_MIN {
                 use rayon::prelude::*;
                 for_chunks!(@par ($($buf),+), |$c, ($($v),+)| $body);
             } else {
@@ -131,12 +145,13 @@ macro_rules! for_chunks {
     (@par ($a:expr, $b:expr), |$c:ident, ($va:ident, $vb:ident)| $body:block) => {
         $a.par_chunks_mut(CHUNK).zip($b.par_chunks_mut(CHUNK)).enumerate().for_each(|($c, ($va, $vb))| $body)
     };
-    (@par ($a:expr, $b:expr, $d:expr), |$c:ident, ($va:ident, $vb:ident, $vd:ident)| $body:block) => {
+    (@par ($a:expr, $b:expr, $d:expr, $e:expr), |$c:ident, ($va:ident, $vb:ident, $vd:ident, $ve:ident)| $body:block) => {
         $a.par_chunks_mut(CHUNK)
             .zip($b.par_chunks_mut(CHUNK))
             .zip($d.par_chunks_mut(CHUNK))
+            .zip($e.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|($c, (($va, $vb), $vd))| $body)
+            .for_each(|($c, ((($va, $vb), $vd), $ve))| $body)
     };
     (@ser ($a:expr), |$c:ident, ($va:ident)| $body:block) => {
         $a.chunks_mut(CHUNK).enumerate().for_each(|($c, $va)| $body)
@@ -144,12 +159,13 @@ macro_rules! for_chunks {
     (@ser ($a:expr, $b:expr), |$c:ident, ($va:ident, $vb:ident)| $body:block) => {
         $a.chunks_mut(CHUNK).zip($b.chunks_mut(CHUNK)).enumerate().for_each(|($c, ($va, $vb))| $body)
     };
-    (@ser ($a:expr, $b:expr, $d:expr), |$c:ident, ($va:ident, $vb:ident, $vd:ident)| $body:block) => {
+    (@ser ($a:expr, $b:expr, $d:expr, $e:expr), |$c:ident, ($va:ident, $vb:ident, $vd:ident, $ve:ident)| $body:block) => {
         $a.chunks_mut(CHUNK)
             .zip($b.chunks_mut(CHUNK))
             .zip($d.chunks_mut(CHUNK))
+            .zip($e.chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|($c, (($va, $vb), $vd))| $body)
+            .for_each(|($c, ((($va, $vb), $vd), $ve))| $body)
     };
 }
 
@@ -183,70 +199,179 @@ fn dispatch<K: Kernel>(k: K) {
     k.run();
 }
 
+/// The sine and cosine of every phase, as two arrays (structure of arrays,
+/// so that both the contiguous and the gathered neighbour reads are plain
+/// vector loads). Their length is the smallest power of two above n, and
+/// the entries from n on stay zero: every gathered index is masked with
+/// `len - 1`, which leaves valid indices alone, sends the padding sentinel
+/// n to a zero, and lets the compiler drop the bounds check in the gather.
+#[derive(Debug, Clone)]
+struct Tables {
+    sin: Vec<f64>,
+    cos: Vec<f64>,
+}
+
+impl Tables {
+    fn new(n: usize) -> Self {
+        let len = (n + 1).next_power_of_two();
+        Self {
+            sin: vec![0.0; len],
+            cos: vec![0.0; len],
+        }
+    }
+}
+
 struct SincosChunk<'a> {
     x: &'a [f64],
-    out: &'a mut [[f64; 2]],
+    sin: &'a mut [f64],
+    cos: &'a mut [f64],
 }
 
 impl Kernel for SincosChunk<'_> {
     #[inline(always)]
     fn run(self) {
-        for (xb, ob) in self.x.chunks(BLOCK).zip(self.out.chunks_mut(BLOCK)) {
-            sincos_block(xb, ob);
+        for ((xb, sb), cb) in self
+            .x
+            .chunks(BLOCK)
+            .zip(self.sin.chunks_mut(BLOCK))
+            .zip(self.cos.chunks_mut(BLOCK))
+        {
+            sincos_block(xb, sb, cb);
         }
     }
 }
 
-/// `sc_i = [sin x_i, cos x_i]` for all i.
-fn sincos_pass(x: &[f64], sc: &mut [[f64; 2]], par: Parallelism) {
+/// `tables = (sin x, cos x)` for the first `x.len()` entries.
+fn sincos_pass(x: &[f64], tables: &mut Tables, par: Parallelism) {
     let n = x.len();
-    let _ = n;
-    for_chunks!(par, n, (sc), |c, (out)| {
-        let xs = &x[c * CHUNK..c * CHUNK + out.len()];
-        dispatch(SincosChunk { x: xs, out });
+    let (sin, cos) = (&mut tables.sin[..n], &mut tables.cos[..n]);
+    for_chunks!(par, n, (sin, cos), |c, (sin, cos)| {
+        let xs = &x[c * CHUNK..c * CHUNK + sin.len()];
+        dispatch(SincosChunk { x: xs, sin, cos });
     });
 }
 
-/// Phase velocity of node `i` from the `[sin, cos]` table.
-#[inline(always)]
-fn node_velocity(
-    offsets: &[u32],
-    nbrs: &[u32],
-    sc: &[[f64; 2]],
-    omega: f64,
-    gamma: f64,
-    i: usize,
-) -> f64 {
-    let (a, b) = (offsets[i] as usize, offsets[i + 1] as usize);
-    let (mut ss, mut cc) = (0.0, 0.0);
-    for &j in &nbrs[a..b] {
-        let p = sc[j as usize];
-        ss += p[0];
-        cc += p[1];
-    }
-    velocity_from_sums(omega, gamma, sc[i], ss, cc)
+/// Marks a [`Segment`] whose indices are gathered one by one.
+const GATHER: i32 = i32::MIN;
+
+/// Marks a [`Segment`] of padding (the nodes have fewer than k + 1
+/// neighbours): nothing is read, as in the CSR form.
+const SKIP: i32 = i32::MIN + 1;
+
+/// Smallest graph that gets a [`GatherPlan`]; smaller ones (where walking
+/// the plan costs more than it saves) use the CSR rows.
+const PLAN_MIN: usize = 2 * BLOCK;
+
+/// Shortest run of a common offset that [`gather_plan`] reads contiguously.
+const MIN_RUN: usize = 8;
+
+/// A run of nodes `start..end` whose k-th padded-row entries are either
+/// `i + offset` for every node i of the run (one contiguous, vectorized
+/// read), arbitrary neighbours (`offset == GATHER`, a gather) or padding
+/// (`offset == SKIP`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Segment {
+    start: u32,
+    end: u32,
+    offset: i32,
 }
 
-/// Phase velocity of node `i` from the padded rows of width `K`: a fixed
-/// trip count (no branch), the sentinel index n reads `[0, 0]`. Sums start
-/// at +0.0 and add the same terms in the same order as the CSR form, so
-/// the result is bit-identical to [`node_velocity`].
-#[inline(always)]
-fn node_velocity_ell<const K: usize>(
-    row: &[u32],
-    sc: &[[f64; 2]],
-    omega: f64,
-    gamma: f64,
-    i: usize,
-) -> f64 {
-    let n = sc.len() - 1;
-    let (mut ss, mut cc) = (0.0, 0.0);
-    for &j in &row[..K] {
-        let p = sc[(j as usize).min(n)];
-        ss += p[0];
-        cc += p[1];
+/// The gather plan of padded rows: for each column k, the segments
+/// covering 0..n in order. On a diamond lattice the same-column neighbours
+/// i - 1, i + 1 and the front-left neighbour are common offsets over whole
+/// columns, so almost every read is contiguous.
+#[derive(Debug, Clone, PartialEq, Default)]
+struct GatherPlan {
+    segments: Vec<Segment>,
+    /// Column k's segments are `segments[first[k]..first[k + 1]]`.
+    first: Vec<usize>,
+}
+
+/// Builds the [`GatherPlan`] of padded rows of width `width` over n nodes
+/// (n < 2^31, as the graph guarantees with its u32 indices).
+fn gather_plan(width: usize, rows: &[u32], n: usize) -> GatherPlan {
+    let mut plan = GatherPlan {
+        segments: Vec::new(),
+        first: vec![0],
+    };
+    for k in 0..width {
+        // The kind of node i's k-th entry: SKIP, or its offset j - i.
+        let kind = |i: usize| {
+            let j = rows[i * width + k] as usize;
+            if j >= n {
+                SKIP
+            } else {
+                i32::try_from(j as i64 - i as i64).map_or(GATHER, |d| d.max(SKIP + 1))
+            }
+        };
+        let column_start = plan.segments.len();
+        let segments = &mut plan.segments;
+        let mut i = 0;
+        while i < n {
+            let d = kind(i);
+            let mut e = i + 1;
+            while e < n && kind(e) == d {
+                e += 1;
+            }
+            // Offsets equal to SKIP + 1 or beyond +-2^31 (never on real
+            // graphs) and short runs are gathered.
+            let offset = match d {
+                SKIP => SKIP,
+                d if e - i >= MIN_RUN && d > SKIP + 1 => d,
+                _ => GATHER,
+            };
+            let merge = offset == GATHER
+                && segments.len() > column_start
+                && segments.last().is_some_and(|l| l.offset == GATHER);
+            match segments.last_mut() {
+                Some(last) if merge => last.end = e as u32,
+                _ => segments.push(Segment {
+                    start: i as u32,
+                    end: e as u32,
+                    offset,
+                }),
+            }
+            i = e;
+        }
+        plan.first.push(plan.segments.len());
     }
-    velocity_from_sums(omega, gamma, sc[i.min(n)], ss, cc)
+    plan
+}
+
+/// Block size of the passes over small graphs, whose scratch arrays are
+/// cheaper to set up than [`BLOCK`]-sized ones.
+const SMALL: usize = 32;
+
+/// Scratch of one block of up to `M` nodes: stage state, derivative and
+/// the neighbour sums. Every entry is written before it is read.
+struct Scratch<const M: usize> {
+    x: [f64; M],
+    k: [f64; M],
+    ss: [f64; M],
+    cc: [f64; M],
+}
+
+impl<const M: usize> Scratch<M> {
+    fn new() -> Self {
+        Self {
+            x: [0.0; M],
+            k: [0.0; M],
+            ss: [0.0; M],
+            cc: [0.0; M],
+        }
+    }
+}
+
+/// Phase velocity of node `i` from the CSR rows and the tables.
+#[inline(always)]
+fn node_velocity(rhs: &Rhs<'_>, sin: &[f64], cos: &[f64], i: usize) -> f64 {
+    let (a, b) = (rhs.offsets[i] as usize, rhs.offsets[i + 1] as usize);
+    let (mut ss, mut cc) = (0.0, 0.0);
+    for &j in &rhs.nbrs[a..b] {
+        ss += sin[j as usize];
+        cc += cos[j as usize];
+    }
+    velocity_from_sums(rhs.omega, rhs.gamma, [sin[i], cos[i]], ss, cc)
 }
 
 /// The graph and law as plain slices and numbers (shared by the kernels).
@@ -255,6 +380,7 @@ struct Rhs<'a> {
     offsets: &'a [u32],
     nbrs: &'a [u32],
     ell: Option<(usize, &'a [u32])>,
+    plan: &'a GatherPlan,
     omega: f64,
     gamma: f64,
 }
@@ -265,49 +391,125 @@ impl<'a> Rhs<'a> {
         Self {
             offsets,
             nbrs,
-            ell: model.graph.ell(),
+            // The padded rows are used along a plan; without one, CSR.
+            ell: model.graph.ell().filter(|_| !model.plan.first.is_empty()),
+            plan: &model.plan,
             omega: model.law.omega(),
             gamma: model.law.gamma(),
         }
     }
 
-    /// Velocities of nodes `base..base + out.len()` into `out`, with the
-    /// padded rows when available (sc has the sentinel entry at n).
+    /// Velocities of nodes `base..base + out.len()` into `out`
+    /// (`out.len() <= BLOCK`), along the gather plan when there is one.
     #[inline(always)]
-    fn velocities(&self, sc: &[[f64; 2]], base: usize, out: &mut [f64]) {
-        let len = out.len();
-        macro_rules! ell {
-            ($k:literal, $rows:expr) => {{
-                let rows = &$rows[base * $k..(base + len) * $k];
-                for (l, (row, o)) in rows.chunks_exact($k).zip(out.iter_mut()).enumerate() {
-                    *o = node_velocity_ell::<$k>(row, sc, self.omega, self.gamma, base + l);
-                }
-            }};
-        }
+    fn velocities(
+        &self,
+        tables: (&[f64], &[f64]),
+        base: usize,
+        out: &mut [f64],
+        sums: (&mut [f64], &mut [f64]),
+    ) {
         match self.ell {
-            Some((1, rows)) => ell!(1, rows),
-            Some((2, rows)) => ell!(2, rows),
-            Some((3, rows)) => ell!(3, rows),
-            Some((4, rows)) => ell!(4, rows),
+            Some((1, rows)) => self.velocities_ell::<1>(rows, tables, base, out, sums),
+            Some((2, rows)) => self.velocities_ell::<2>(rows, tables, base, out, sums),
+            Some((3, rows)) => self.velocities_ell::<3>(rows, tables, base, out, sums),
+            Some((4, rows)) => self.velocities_ell::<4>(rows, tables, base, out, sums),
             _ => {
+                let (sin, cos) = tables;
                 for (l, o) in out.iter_mut().enumerate() {
-                    *o = node_velocity(
-                        self.offsets,
-                        self.nbrs,
-                        sc,
-                        self.omega,
-                        self.gamma,
-                        base + l,
-                    );
+                    *o = node_velocity(self, sin, cos, base + l);
                 }
             }
+        }
+    }
+
+    /// [`Rhs::velocities`] on padded rows of width `K`, column by column
+    /// along the [`GatherPlan`]. Each node's sums start at +0.0 (column 0
+    /// stores `0.0 + x`) and add its neighbours in row order, skipping the
+    /// padding: exactly the operations of the CSR form and of the on-board
+    /// law, so all paths give the same bits.
+    #[inline(always)]
+    fn velocities_ell<const K: usize>(
+        &self,
+        rows: &[u32],
+        (sin, cos): (&[f64], &[f64]),
+        base: usize,
+        out: &mut [f64],
+        (ss, cc): (&mut [f64], &mut [f64]),
+    ) {
+        debug_assert!(sin.len().is_power_of_two() && sin.len() == cos.len());
+        let len = out.len();
+        debug_assert!(len <= BLOCK && base + len < sin.len());
+        let mask = sin.len() - 1;
+        let (sin, cos) = (&sin[..mask + 1], &cos[..mask + 1]);
+        let (ss, cc) = (&mut ss[..len], &mut cc[..len]);
+        let end = base + len;
+        for k in 0..K {
+            let segs = &self.plan.segments[self.plan.first[k]..self.plan.first[k + 1]];
+            let from = segs.partition_point(|s| s.end as usize <= base);
+            for seg in &segs[from..] {
+                let a = (seg.start as usize).max(base);
+                let b = (seg.end as usize).min(end);
+                if a >= b {
+                    break;
+                }
+                let (sa, ca) = (&mut ss[a - base..b - base], &mut cc[a - base..b - base]);
+                // `$op` is `=` with `0.0 +` for column 0, `+=` after it.
+                macro_rules! read {
+                    ($s:ident, $c:ident, $x:expr, $y:expr) => {
+                        if k == 0 {
+                            *$s = 0.0 + $x;
+                            *$c = 0.0 + $y;
+                        } else {
+                            *$s += $x;
+                            *$c += $y;
+                        }
+                    };
+                }
+                match seg.offset {
+                    SKIP => {
+                        if k == 0 {
+                            sa.fill(0.0);
+                            ca.fill(0.0);
+                        }
+                    }
+                    GATHER => {
+                        let r = &rows[a * K..b * K];
+                        for ((s, c), row) in sa.iter_mut().zip(ca.iter_mut()).zip(r.chunks_exact(K))
+                        {
+                            let j = row[k] as usize & mask;
+                            read!(s, c, sin[j], cos[j]);
+                        }
+                    }
+                    d => {
+                        let ja = (a as i64 + i64::from(d)) as usize;
+                        let jb = ja + (b - a);
+                        for ((s, c), (&x, &y)) in sa
+                            .iter_mut()
+                            .zip(ca.iter_mut())
+                            .zip(sin[ja..jb].iter().zip(&cos[ja..jb]))
+                        {
+                            read!(s, c, x, y);
+                        }
+                    }
+                }
+            }
+        }
+        let (os, oc) = (&sin[base..end], &cos[base..end]);
+        let (omega, gamma) = (self.omega, self.gamma);
+        for ((o, (&s, &c)), (&a, &b)) in out
+            .iter_mut()
+            .zip(ss.iter().zip(cc.iter()))
+            .zip(os.iter().zip(oc.iter()))
+        {
+            *o = velocity_from_sums(omega, gamma, [a, b], s, c);
         }
     }
 }
 
 struct DerivChunk<'a> {
     rhs: Rhs<'a>,
-    sc: &'a [[f64; 2]],
+    tables: (&'a [f64], &'a [f64]),
     base: usize,
     k: &'a mut [f64],
 }
@@ -315,19 +517,36 @@ struct DerivChunk<'a> {
 impl Kernel for DerivChunk<'_> {
     #[inline(always)]
     fn run(self) {
-        self.rhs.velocities(self.sc, self.base, self.k);
+        if self.k.len() <= SMALL {
+            self.run_with::<SMALL>();
+        } else {
+            self.run_with::<BLOCK>();
+        }
     }
 }
 
-/// `k_i = theta_i'` from the `[sin, cos]` table.
-fn derivative_pass(model: &PhaseModel, sc: &[[f64; 2]], k: &mut [f64], par: Parallelism) {
+impl DerivChunk<'_> {
+    #[inline(always)]
+    fn run_with<const M: usize>(self) {
+        let mut w = Scratch::<M>::new();
+        for (b, kb) in self.k.chunks_mut(M).enumerate() {
+            let sums = (&mut w.ss[..], &mut w.cc[..]);
+            self.rhs
+                .velocities(self.tables, self.base + b * M, kb, sums);
+        }
+    }
+}
+
+/// `k_i = theta_i'` from the tables.
+fn derivative_pass(model: &PhaseModel, tables: &Tables, k: &mut [f64], par: Parallelism) {
     let rhs = Rhs::of(model);
     let n = k.len();
-    let _ = n;
+    let _ = n; // only the parallel (std) path looks at n
+    let tables = (&tables.sin[..], &tables.cos[..]);
     for_chunks!(par, n, (k), |c, (kc)| {
         dispatch(DerivChunk {
             rhs,
-            sc,
+            tables,
             base: c * CHUNK,
             k: kc,
         });
@@ -339,37 +558,50 @@ fn derivative_pass(model: &PhaseModel, sc: &[[f64; 2]], k: &mut [f64], par: Para
 /// S = 4: finish the step.
 struct Rk4Chunk<'a, const S: usize> {
     rhs: Rhs<'a>,
-    sc: &'a [[f64; 2]],
+    tables: (&'a [f64], &'a [f64]),
     h: f64,
     base: usize,
     y: &'a mut [f64],
     acc: &'a mut [f64],
-    out: &'a mut [[f64; 2]],
+    sin: &'a mut [f64],
+    cos: &'a mut [f64],
 }
 
 impl<const S: usize> Kernel for Rk4Chunk<'_, S> {
     #[inline(always)]
     fn run(self) {
+        if self.y.len() <= SMALL {
+            self.run_with::<SMALL>();
+        } else {
+            self.run_with::<BLOCK>();
+        }
+    }
+}
+
+impl<const S: usize> Rk4Chunk<'_, S> {
+    /// The stage in blocks of `M` nodes.
+    #[inline(always)]
+    fn run_with<const M: usize>(self) {
         let Rk4Chunk {
             rhs,
-            sc,
+            tables,
             h,
             base,
             y,
             acc,
-            out,
+            sin,
+            cos,
         } = self;
-        let mut xb = [0.0f64; BLOCK];
-        let mut kb = [0.0f64; BLOCK];
+        let mut w = Scratch::<M>::new();
         let len = y.len();
         let mut start = 0;
         while start < len {
-            let m = BLOCK.min(len - start);
+            let m = M.min(len - start);
             let yb = &mut y[start..start + m];
             let ab = &mut acc[start..start + m];
-            let kb = &mut kb[..m];
-            let xb = &mut xb[..m];
-            rhs.velocities(sc, base + start, kb);
+            let kb = &mut w.k[..m];
+            let xb = &mut w.x[..m];
+            rhs.velocities(tables, base + start, kb, (&mut w.ss[..], &mut w.cc[..]));
             // Element-wise RK4 bookkeeping: a plain loop the compiler vectorizes.
             match S {
                 1 => {
@@ -412,19 +644,20 @@ impl<const S: usize> Kernel for Rk4Chunk<'_, S> {
                 }
             }
             if S < 4 {
-                sincos_block(xb, &mut out[start..start + m]);
+                sincos_block(xb, &mut sin[start..start + m], &mut cos[start..start + m]);
             }
             start += m;
         }
     }
 }
 
-/// Classical RK4 for eq. (4.4) with a preallocated workspace (3 n values
-/// of 16 bytes): [`Rk4::step`] allocates nothing.
+/// Classical RK4 for eq. (4.4) with a preallocated workspace (two
+/// sine/cosine tables and the stage accumulator, about 5 n values):
+/// [`Rk4::step`] allocates nothing.
 #[derive(Debug, Clone)]
 pub struct Rk4 {
-    sc_a: Vec<[f64; 2]>,
-    sc_b: Vec<[f64; 2]>,
+    tab_a: Tables,
+    tab_b: Tables,
     acc: Vec<f64>,
     par: Parallelism,
 }
@@ -433,8 +666,8 @@ impl Rk4 {
     /// A workspace for `n` oscillators.
     pub fn new(n: usize, par: Parallelism) -> Self {
         Self {
-            sc_a: vec![[0.0; 2]; n + 1],
-            sc_b: vec![[0.0; 2]; n + 1],
+            tab_a: Tables::new(n),
+            tab_b: Tables::new(n),
             acc: vec![0.0; n],
             par,
         }
@@ -468,31 +701,34 @@ impl Rk4 {
     fn step_unchecked(&mut self, model: &PhaseModel, theta: &mut [f64], h: f64) {
         let par = self.par;
         let n = theta.len();
-        let _ = n;
         let rhs = Rhs::of(model);
-        sincos_pass(theta, &mut self.sc_a[..n], par);
+        sincos_pass(theta, &mut self.tab_a, par);
         let acc = &mut self.acc;
         macro_rules! stage {
             ($s:literal, $read:expr, $write:expr) => {{
-                let sc: &[[f64; 2]] = $read;
-                for_chunks!(par, n, (theta, acc, $write), |c, (y, acc, out)| {
+                let read: &Tables = $read;
+                let tables = (&read.sin[..], &read.cos[..]);
+                let write: &mut Tables = $write;
+                let (sin, cos) = (&mut write.sin[..n], &mut write.cos[..n]);
+                for_chunks!(par, n, (theta, acc, sin, cos), |c, (y, acc, sin, cos)| {
                     dispatch(Rk4Chunk::<$s> {
                         rhs,
-                        sc,
+                        tables,
                         h,
                         base: c * CHUNK,
                         y,
                         acc,
-                        out,
+                        sin,
+                        cos,
                     });
                 });
             }};
         }
-        stage!(1, &self.sc_a, &mut self.sc_b[..n]);
-        stage!(2, &self.sc_b, &mut self.sc_a[..n]);
-        stage!(3, &self.sc_a, &mut self.sc_b[..n]);
-        // Stage 4 writes no sine/cosine; sc_a is passed as an unused buffer.
-        stage!(4, &self.sc_b, &mut self.sc_a[..n]);
+        stage!(1, &self.tab_a, &mut self.tab_b);
+        stage!(2, &self.tab_b, &mut self.tab_a);
+        stage!(3, &self.tab_a, &mut self.tab_b);
+        // Stage 4 writes no sine/cosine; tab_a is passed as an unused buffer.
+        stage!(4, &self.tab_b, &mut self.tab_a);
     }
 }
 
@@ -578,7 +814,7 @@ const E7: f64 = -1.0 / 40.0;
 pub struct DormandPrince {
     k: [Vec<f64>; 7],
     x: Vec<f64>,
-    sc: Vec<[f64; 2]>,
+    tables: Tables,
     opts: DopriOptions,
     h: f64,
     fsal: bool,
@@ -593,7 +829,7 @@ impl DormandPrince {
         Ok(Self {
             k: core::array::from_fn(|_| vec![0.0; n]),
             x: vec![0.0; n],
-            sc: vec![[0.0; 2]; n + 1],
+            tables: Tables::new(n),
             opts,
             h: opts.h_init.min(opts.h_max),
             fsal: false,
@@ -613,9 +849,8 @@ impl DormandPrince {
     }
 
     fn eval(&mut self, model: &PhaseModel, which: usize) {
-        let n = self.x.len();
-        sincos_pass(&self.x, &mut self.sc[..n], self.par);
-        derivative_pass(model, &self.sc, &mut self.k[which], self.par);
+        sincos_pass(&self.x, &mut self.tables, self.par);
+        derivative_pass(model, &self.tables, &mut self.k[which], self.par);
     }
 
     /// Integrates `theta` from `*t` to `t_end` (> `*t`), updating both.
@@ -863,6 +1098,101 @@ mod tests {
         (0..n)
             .map(|i| (i as f64 * 2.399_963).rem_euclid(core::f64::consts::TAU))
             .collect()
+    }
+
+    /// A diamond of `cols` columns alternating `width` and `width + 1` fish.
+    fn big_diamond(cols: usize, width: usize) -> Formation {
+        let lengths: Vec<usize> = (0..cols).map(|c| width + (c % 2)).collect();
+        Formation::diamond(&lengths).unwrap()
+    }
+
+    #[test]
+    fn gather_plan_covers_every_row_and_is_mostly_contiguous() {
+        let f = big_diamond(100, 99);
+        let g = f.graph();
+        let n = g.len();
+        let (width, rows) = g.ell().unwrap();
+        let plan = gather_plan(width, rows, n);
+        let mut contiguous = 0;
+        for k in 0..width {
+            let segs = &plan.segments[plan.first[k]..plan.first[k + 1]];
+            // The segments tile 0..n in order.
+            assert_eq!(segs[0].start, 0);
+            assert_eq!(segs.last().unwrap().end as usize, n);
+            for w in segs.windows(2) {
+                assert_eq!(w[0].end, w[1].start);
+            }
+            for s in segs.iter().filter(|s| s.offset == SKIP) {
+                for i in s.start as usize..s.end as usize {
+                    assert_eq!(rows[i * width + k] as usize, n);
+                }
+            }
+            for s in segs
+                .iter()
+                .filter(|s| s.offset != GATHER && s.offset != SKIP)
+            {
+                assert!((s.end - s.start) as usize >= MIN_RUN);
+                for i in s.start as usize..s.end as usize {
+                    assert_eq!(rows[i * width + k] as i64, i as i64 + i64::from(s.offset));
+                }
+                contiguous += (s.end - s.start) as usize;
+            }
+        }
+        let real = rows.iter().filter(|&&j| (j as usize) < n).count();
+        let frac = contiguous as f64 / real as f64;
+        assert!(frac > 0.9, "only {frac} of the reads are contiguous");
+    }
+
+    /// The plan path (contiguous, gathered and skipped segments) against
+    /// the CSR form, bit for bit, on a lattice and on an irregular graph.
+    #[test]
+    fn plan_and_csr_give_the_same_bits() {
+        // Irregular: node i hears (i * 7 + 3) % n always, i + 1 and i + 2 on
+        // runs of varying length, nothing at all for i % 97 == 0.
+        let n = 1500;
+        let lists: Vec<Vec<usize>> = (0..n)
+            .map(|i| {
+                let mut l = Vec::new();
+                if i % 97 != 0 {
+                    l.push((i * 7 + 3) % n);
+                    if (i / 13) % 3 != 0 {
+                        l.push((i + 1) % n);
+                    }
+                    if (i / 5) % 2 == 0 {
+                        l.push((i + 2) % n);
+                    }
+                }
+                l.sort_unstable();
+                l.dedup();
+                l.retain(|&j| j != i);
+                l
+            })
+            .collect();
+        let graphs = [
+            big_diamond(20, 30).graph(),
+            Graph::from_neighbour_lists(&lists).unwrap(),
+        ];
+        for g in graphs {
+            let m = PhaseModel::new(g, 4.69, 1.3).unwrap();
+            let n = m.len();
+            assert!(n >= PLAN_MIN && !m.plan.first.is_empty());
+            let kinds = |o: i32| m.plan.segments.iter().filter(|s| s.offset == o).count();
+            let mut th = start(n);
+            th[5] = -0.0;
+            let mut plan = vec![0.0; n];
+            m.derivative(&th, &mut plan).unwrap();
+            let mut tables = Tables::new(n);
+            sincos_pass(&th, &mut tables, Parallelism::Serial);
+            let rhs = Rhs::of(&m);
+            for (i, &v) in plan.iter().enumerate() {
+                let csr = node_velocity(&rhs, &tables.sin, &tables.cos, i);
+                assert_eq!(csr.to_bits(), v.to_bits(), "node {i}");
+            }
+            assert!(m.plan.segments.len() > kinds(GATHER) + kinds(SKIP));
+            if n == 1500 {
+                assert!(kinds(GATHER) > 0 && kinds(SKIP) > 0);
+            }
+        }
     }
 
     #[test]

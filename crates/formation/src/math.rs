@@ -74,23 +74,23 @@ pub fn sincos(x: f64) -> (f64, f64) {
 /// Block size of [`sincos_block`] inside the simulators.
 pub const BLOCK: usize = 256;
 
-/// Writes `[sin x_i, cos x_i]` of every `x_i` into `out` (same length),
-/// bit-identical to calling [`sincos`] element by element, but vectorized.
+/// Writes `sin x_i` into `sin[i]` and `cos x_i` into `cos[i]` (structure of
+/// arrays), bit-identical to calling [`sincos`] element by element, but
+/// vectorized.
 ///
 /// Lengths that differ are a programming error inside the crate; the
-/// shorter length is used.
+/// shortest length is used.
 #[inline(always)]
-pub fn sincos_block(x: &[f64], out: &mut [[f64; 2]]) {
+pub fn sincos_block(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     let mut big = false;
-    for (xi, o) in x.iter().zip(out.iter_mut()) {
-        let (s, c) = sincos_poly(*xi);
-        *o = [s, c];
+    for ((xi, s), c) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
+        (*s, *c) = sincos_poly(*xi);
         big |= !fast_ok(*xi);
     }
     if big {
-        for (xi, o) in x.iter().zip(out.iter_mut()) {
+        for ((xi, s), c) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
             if !fast_ok(*xi) {
-                *o = [libm::sin(*xi), libm::cos(*xi)];
+                (*s, *c) = (libm::sin(*xi), libm::cos(*xi));
             }
         }
     }
@@ -160,12 +160,12 @@ mod tests {
     #[test]
     fn block_equals_scalar_bitwise() {
         let xs: [f64; 7] = [0.3, -2.0, 1e7, 5.5, f64::NAN, -1e-300, 3.0e5];
-        let mut out = [[0.0; 2]; 7];
-        sincos_block(&xs, &mut out);
-        for (x, o) in xs.iter().zip(out) {
+        let (mut sin, mut cos) = ([0.0; 7], [0.0; 7]);
+        sincos_block(&xs, &mut sin, &mut cos);
+        for ((x, so), co) in xs.iter().zip(sin).zip(cos) {
             let (s, c) = sincos(*x);
-            assert_eq!(s.to_bits(), o[0].to_bits());
-            assert_eq!(c.to_bits(), o[1].to_bits());
+            assert_eq!(s.to_bits(), so.to_bits());
+            assert_eq!(c.to_bits(), co.to_bits());
         }
     }
 

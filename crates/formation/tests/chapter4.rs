@@ -442,7 +442,8 @@ fn big_diamond(cols: usize, width: usize) -> Formation {
 
 #[test]
 fn parallel_rk4_and_dopri_are_bit_identical_to_serial() {
-    let f = big_diamond(40, 500); // n = 20020 > CHUNK
+    let f = big_diamond(132, 500); // n = 66066 >= PARALLEL_MIN
+    assert!(f.len() >= shoal_formation::dynamics::PARALLEL_MIN);
     let model = PhaseModel::new(f.graph(), 4.69, 1.0).unwrap();
     let th0 = rng::initial_phases(5, 0, f.len());
     let mut a = th0.clone();
