@@ -284,3 +284,11 @@ def test_bad_input_is_a_shoal_value_error(call: Any) -> None:
 def test_nan_field_names_the_field() -> None:
     with pytest.raises(ParameterError, match="'nu'"):
         link.encode("set_gait", nu=float("nan"), x=0.0)
+
+
+def test_unknown_field_is_an_error_naming_it() -> None:
+    """Regression: a misspelt field used to be ignored (its default used)."""
+    with pytest.raises(ParameterError, match='"bogus"'):
+        link.encode("set_gait", nu=1.0, x=0.0, bogus=3)
+    with pytest.raises(ParameterError, match='"sqe"'):
+        link.encode({"sqe": 1, "message": {"type": "stop"}})

@@ -101,6 +101,25 @@ fn obj<'a>(v: &'a Value, what: &str) -> Result<&'a Map<String, Value>> {
         .ok_or_else(|| Error::Parameter(format!("{what} must be a JSON object")))
 }
 
+/// Rejects keys other than `type` and `allowed` (a misspelt field would
+/// otherwise be silently replaced by its default).
+fn only(m: &Map<String, Value>, what: &str, allowed: &[&str]) -> Result<()> {
+    match m
+        .keys()
+        .find(|k| *k != "type" && !allowed.contains(&k.as_str()))
+    {
+        Some(k) => Err(Error::Parameter(format!(
+            "unknown field {k:?} in {what} (fields: {})",
+            if allowed.is_empty() {
+                "none".to_string()
+            } else {
+                allowed.join(", ")
+            }
+        ))),
+        None => Ok(()),
+    }
+}
+
 fn num(m: &Map<String, Value>, key: &str) -> Result<f64> {
     m.get(key)
         .and_then(Value::as_f64)
@@ -173,6 +192,19 @@ pub fn message_from_json(v: &Value) -> Result<Message> {
         .get("type")
         .and_then(Value::as_str)
         .ok_or_else(|| Error::Parameter("message needs a string \"type\"".into()))?;
+    let fields: &[&str] = match ty {
+        "heartbeat" => &["mode", "status", "battery", "rx_errors"],
+        "ack" => &["msg_id", "seq", "result"],
+        "timesync" => &["t1_ms", "t2_ms"],
+        "set_gait" => &["nu", "x"],
+        "set_cpg" => &["nu", "r", "bias", "x"],
+        "phase" => &["phase", "nu"],
+        "feedback" => &["t_ms", "phase", "nu", "x", "theta", "mode"],
+        _ => &[],
+    };
+    if !fields.is_empty() || ty == "stop" {
+        only(m, &format!("a {ty} message"), fields)?;
+    }
     Ok(match ty {
         "heartbeat" => Message::Heartbeat(Heartbeat {
             mode: name_of(m, "mode", &MODES)?,
@@ -226,6 +258,7 @@ pub fn message_from_json(v: &Value) -> Result<Message> {
 /// `dst` to broadcast.
 pub fn packet_from_json(v: &Value) -> Result<Packet> {
     let m = obj(v, "packet")?;
+    only(m, "a packet", &["seq", "src", "dst", "flags", "message"])?;
     let message = message_from_json(
         m.get("message")
             .ok_or_else(|| Error::Parameter("packet needs a \"message\"".into()))?,
@@ -251,6 +284,20 @@ mod tests {
         assert!(from_hex("abc").is_err());
         assert!(from_hex("zz").is_err());
         assert_eq!(to_hex(&[0, 171]), "00ab");
+    }
+
+    #[test]
+    fn unknown_fields_are_errors() {
+        let e = message_from_json(
+            &serde_json::json!({"type": "set_gait", "nu": 1.0, "x": 0.0, "bogus": 3}),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("\"bogus\""), "{e}");
+        assert!(message_from_json(&serde_json::json!({"type": "stop", "nu": 1.0})).is_err());
+        assert!(message_from_json(&serde_json::json!({"type": "stop"})).is_ok());
+        let p = serde_json::json!({"seq": 1, "sqe": 2, "message": {"type": "stop"}});
+        let e = packet_from_json(&p).unwrap_err();
+        assert!(e.to_string().contains("\"sqe\""), "{e}");
     }
 
     #[test]
