@@ -175,3 +175,60 @@ fn default_run_writes_mcap_and_png(name: &str, args: &[&str]) {
         assert!(dir.join(path).metadata().unwrap().len() > 1000, "{path}");
     }
 }
+
+#[test]
+fn formation_prints_antiphase_summary() {
+    // Two fish (Fig. 4.6's setting, random phases from seed 2) in 10 s.
+    let args = [
+        "sim",
+        "formation",
+        "--diamond",
+        "2",
+        "--gamma",
+        "1.5",
+        "--duration",
+        "10",
+        "--bits",
+        "16",
+        "--delay",
+        "0.02",
+        "--seed",
+        "2",
+        "--json",
+    ];
+    let v = json(&shoal(&args));
+    assert_eq!(v["kind"], "formation");
+    assert_eq!(v["fish"], 2);
+    let e = v["max_antiphase_error"].as_f64().unwrap();
+    assert!(e < 0.1, "{v}");
+    let ts = v["sync_time"].as_f64().unwrap();
+    assert!(ts > 2.0 && ts < 10.0, "{v}");
+    assert!(v["speed_cm_s"].as_f64().unwrap() > 10.0, "{v}");
+    assert_eq!(v["radio"]["frames_sent"], 2 * 5 * 10);
+    // Same seed, same summary; the control run does not synchronize.
+    assert_eq!(json(&shoal(&args)), v);
+    let mut control = args.to_vec();
+    control.push("--uncoupled");
+    let c = json(&shoal(&control));
+    assert!(c["sync_time"].is_null(), "{c}");
+    // The shipped scenario file runs; bad values exit 2.
+    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/formation.toml");
+    let f = json(&shoal(&["sim", file, "--dt", "0.002", "--json"]));
+    assert_eq!(f["fish"], 7);
+    assert!(f["max_antiphase_error"].as_f64().unwrap() < 0.1, "{f}");
+    // In the thesis's 3 m tank the run ends at the far wall.
+    let w = json(&shoal(&[
+        "sim",
+        "formation",
+        "--tank-length",
+        "3",
+        "--dt",
+        "0.002",
+        "--json",
+    ]));
+    assert_eq!(w["ended_at_wall"], true, "{w}");
+    assert!(w["sim_time_s"].as_f64().unwrap() < 12.0, "{w}");
+    let out = shoal(&["sim", "formation", "--bits", "17", "--json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("bits"));
+}

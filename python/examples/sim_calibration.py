@@ -39,7 +39,7 @@ def main() -> None:
     speeds = np.array([sim.measure(f, 0.0, sd, ss)["speed_cm_s"] for f in freqs])
     radii = np.array([sim.measure(1.0, x, td, ts)["radius_cm"] for x in offsets])
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
-    ax[0].plot(freqs, speeds, "o-", label="shoal-sim2d (shipped speed table)")
+    ax[0].plot(freqs, speeds, "o-", label="shoal-sim2d (default: simulator-tuned table)")
     ax[0].plot(*THESIS_PEAK, "r*", ms=14, label="thesis: 38.2 cm/s at 2.5 Hz")
     ax[0].axhspan(38.2 * 0.85, 38.2 * 1.15, color="r", alpha=0.1, label="+-15 %")
     ax[0].set_xlabel("frequency nu (Hz)")

@@ -13,7 +13,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional, Tuple
+from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -22,6 +22,8 @@ from . import _shoal
 __all__ = [
     "SimResult",
     "default_scenario",
+    "formation",
+    "formation_scenario",
     "load",
     "measure",
     "obstacle",
@@ -41,6 +43,12 @@ class SimResult:
     heading; ``camera`` (n, 6) = t, fish, x, y, heading, speed; ``tasks``
     (n, 6) = index, initiator (-1: none), n_C, n_B, success, time;
     ``events`` a list of (t, kind, fish, text).
+
+    Formation scenario (section 4.3): ``pairs`` (E, 2) the neighbour pairs
+    (i < j); ``antiphase_error`` (frames,) the max over pairs of
+    ``|(phi_i1 - phi_j1) mod 2 pi - pi|``; ``phase_differences`` (frames, E)
+    ``(phi_i1 - phi_j1) mod 2 pi``; the first-joint phases are
+    ``phases[:, :, 0]``. Empty for the other kinds.
     """
 
     summary: Dict[str, Any]
@@ -55,6 +63,9 @@ class SimResult:
     camera: np.ndarray
     tasks: np.ndarray
     events: List[Tuple[float, str, int, str]]
+    pairs: np.ndarray
+    antiphase_error: np.ndarray
+    phase_differences: np.ndarray
 
 
 def _commands(cmds: List[Tuple[float, float, float]]) -> str:
@@ -88,6 +99,40 @@ def obstacle(fish: int = 5, number: int = 1, tasks: int = 100, seed: int = 1,
             + extra)
 
 
+def formation(diamond: Sequence[int] = (2, 3, 2), gamma: float = 1.5,
+              duration: float = 20.0, freq: float = 1.0, bits: int = 16,
+              delay: float = 0.02, rate: float = 5.0, coupling: bool = True,
+              coupling_start: float = 2.0, loss: float = 0.0,
+              estimator: str = "sample",
+              initial_phases: Optional[Sequence[float]] = None,
+              tank_length: float = 10.0, seed: int = 1, dt: float = 0.001,
+              log_period: float = 0.04) -> str:
+    """A diamond formation swimming forward with CPGs coupled by the
+    antiphase law through the simulated radio (section 4.3), as TOML.
+
+    ``tank_length`` is the length of the 2 m wide tank (10 m: a flume; 3.0
+    is the thesis tank, where the run ends at the far wall after ~5 s).
+    """
+    extra = ""
+    if initial_phases is not None:
+        extra = "initial_phases = [" + ", ".join(repr(float(p)) for p in initial_phases) + "]\n"
+    return (f'kind = "formation"\nseed = {int(seed)}\ndt = {float(dt)!r}\n'
+            f"duration = {float(duration)!r}\nlog_period = {float(log_period)!r}\n"
+            f"[tank]\nlength = {float(tank_length)!r}\nwidth = 2.0\n"
+            "[formation]\n"
+            f"diamond = [{', '.join(str(int(c)) for c in diamond)}]\n"
+            f"gamma = {float(gamma)!r}\nfreq = {float(freq)!r}\nbits = {int(bits)}\n"
+            f"delay = {float(delay)!r}\nrate = {float(rate)!r}\n"
+            f"coupling = {'true' if coupling else 'false'}\n"
+            f"coupling_start = {float(coupling_start)!r}\nloss = {float(loss)!r}\n"
+            f'estimator = "{estimator}"\n' + extra)
+
+
+def formation_scenario() -> str:
+    """The shipped formation scenario (scenarios/formation.toml)."""
+    return _shoal.sim_formation_scenario()
+
+
 def default_scenario() -> str:
     """The scenario `cargo run --release` runs (scenarios/default.toml)."""
     return _shoal.sim_default_scenario()
@@ -116,6 +161,8 @@ def run(scenario: str, mcap: Optional[str] = None, png: Optional[str] = None) ->
         targets=d["targets"], phases=d["phases"], command=d["command"],
         obstacle=d["obstacle"], camera=d["camera"], tasks=d["tasks"],
         events=list(d["events"]),
+        pairs=d["pairs"], antiphase_error=d["antiphase_error"],
+        phase_differences=d["phase_differences"],
     )
 
 

@@ -131,6 +131,30 @@ fn sim_run<'py>(
         })
         .collect();
     d.set_item("events", events)?;
+    // Formation scenario (section 4.3): neighbour pairs, the max antiphase
+    // error and the pairs' phase differences per frame (empty otherwise).
+    let (pairs, errs, diffs) = match &out.formation {
+        Some(r) => (
+            r.pairs
+                .iter()
+                .flat_map(|p| [p[0] as i64, p[1] as i64])
+                .collect::<Vec<i64>>(),
+            r.errors.clone(),
+            r.differences.clone(),
+        ),
+        None => (Vec::new(), Vec::new(), Vec::new()),
+    };
+    let np = pairs.len() / 2;
+    d.set_item(
+        "pairs",
+        pairs
+            .into_pyarray(py)
+            .reshape([np, 2])
+            .map_err(|e| errors::parameter(e.to_string()))?,
+    )?;
+    let ne = errs.len();
+    d.set_item("antiphase_error", errs.into_pyarray(py))?;
+    d.set_item("phase_differences", arr2(diffs, ne, np)?)?;
     Ok(d)
 }
 
@@ -174,10 +198,17 @@ fn sim_default_scenario() -> &'static str {
     include_str!("../../scenarios/default.toml")
 }
 
+/// The shipped formation scenario (scenarios/formation.toml), as TOML.
+#[pyfunction]
+fn sim_formation_scenario() -> &'static str {
+    include_str!("../../scenarios/formation.toml")
+}
+
 /// Registers the simulator's functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim_run, m)?)?;
     m.add_function(wrap_pyfunction!(sim_measure, m)?)?;
     m.add_function(wrap_pyfunction!(sim_default_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_formation_scenario, m)?)?;
     Ok(())
 }

@@ -82,3 +82,48 @@ def test_calibration_script(tmp_path) -> None:
 
     img = mpimg.imread(str(png))
     assert img.std() > 0.05  # not blank
+
+
+def test_formation_reaches_antiphase_and_returns_phases(tmp_path) -> None:
+    mcap = str(tmp_path / "f.mcap")
+    png = str(tmp_path / "f.png")
+    r = sim.run(sim.formation(diamond=[2], initial_phases=[2.79, 2.88], duration=12.0,
+                              freq=4.69 / (2 * np.pi), dt=0.002), mcap=mcap, png=png)
+    n = len(r.t)
+    assert r.phases.shape == (n, 2, 3)
+    assert r.pairs.tolist() == [[0, 1]]
+    assert r.antiphase_error.shape == (n,)
+    assert r.phase_differences.shape == (n, 1)
+    # Fig. 4.6: -0.09 rad until the coupling starts at 2 s, then pi.
+    d = np.mod(r.phases[:, 0, 0] - r.phases[:, 1, 0], 2 * np.pi)
+    assert np.allclose(d, r.phase_differences[:, 0])
+    assert abs(d[r.t < 1.9][-1] - (2 * np.pi - 0.09)) < 1e-9
+    assert abs(d[-1] - np.pi) < 0.05
+    assert np.isclose(r.antiphase_error[-1], r.summary["max_antiphase_error"])
+    assert r.summary["sync_time"] is not None and r.summary["radio"]["frames_sent"] > 0
+    assert os.path.getsize(mcap) > 10_000 and os.path.getsize(png) > 2_000
+    from mcap.reader import make_reader
+
+    with open(mcap, "rb") as f:
+        topics = {c.topic for c in make_reader(f).get_summary().channels.values()}
+    assert {"/tf", "/scene", "/formation/phases", "/fish_0/state"} <= topics
+    # Control: no coupling, no antiphase.
+    c = sim.run(sim.formation(diamond=[2], initial_phases=[2.79, 2.88], duration=6.0,
+                              coupling=False, dt=0.002))
+    assert c.summary["sync_time"] is None and c.antiphase_error[-1] > 3.0
+    # Other kinds have empty formation arrays; bad values name the line.
+    assert sim.run(sim.swim(duration=0.5)).pairs.shape == (0, 2)
+    with pytest.raises(ParseError, match=r":13:.*bits"):
+        sim.run(sim.formation(bits=17))
+    assert 'kind = "formation"' in sim.formation_scenario()
+
+
+def test_formation_script(tmp_path) -> None:
+    script = os.path.join(HERE, "..", "examples", "sim_formation.py")
+    subprocess.run([sys.executable, script, str(tmp_path), "--quick"], check=True)
+    png = tmp_path / "sim_formation.png"
+    assert png.stat().st_size > 20_000
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(str(png))
+    assert img.std() > 0.05  # not blank

@@ -3,19 +3,19 @@
 use std::time::{Duration, Instant};
 
 use shoal_sim2d::scenario::ObstacleScenario;
-use shoal_sim2d::{Kind, Monitor, RunOutput, Scenario};
+use shoal_sim2d::{FormationScenario, Kind, Monitor, RunOutput, Scenario};
 
 use super::{CliError, CliResult};
 
 /// Arguments of `shoal sim`.
 #[derive(Debug, clap::Args)]
 pub struct SimArgs {
-    /// `swim`, `turn`, `obstacle`, `default` (the `cargo run` demo), or a
-    /// scenario file (`.toml`).
+    /// `swim`, `turn`, `obstacle`, `formation`, `default` (the `cargo run`
+    /// demo), or a scenario file (`.toml`).
     pub target: String,
-    /// Frequency nu, Hz (swim, turn).
-    #[arg(long, default_value_t = 2.5)]
-    pub freq: f64,
+    /// Frequency nu, Hz (swim, turn: default 2.5; formation: 1.0).
+    #[arg(long)]
+    pub freq: Option<f64>,
     /// Offset X, rad (> 0 turns right) (swim, turn).
     #[arg(long, default_value_t = 0.0)]
     pub offset: f64,
@@ -31,6 +31,31 @@ pub struct SimArgs {
     /// Number of tasks (obstacle).
     #[arg(long, default_value_t = 100)]
     pub tasks: usize,
+    /// Diamond column lengths, front first, e.g. `2,3,2` (formation).
+    #[arg(long, value_delimiter = ',')]
+    pub diamond: Option<Vec<usize>>,
+    /// Coupling gain gamma, 1/s (formation; 1.5 as Fig. 4.6).
+    #[arg(long)]
+    pub gamma: Option<f64>,
+    /// Bits of a turn the broadcast phase is quantized to, 1..=16 (formation).
+    #[arg(long)]
+    pub bits: Option<u32>,
+    /// Radio latency, s (formation).
+    #[arg(long)]
+    pub delay: Option<f64>,
+    /// PHASE broadcasts per fish per second, Hz (formation).
+    #[arg(long)]
+    pub rate: Option<f64>,
+    /// Time the coupling is switched on, s (formation).
+    #[arg(long)]
+    pub coupling_start: Option<f64>,
+    /// Run the formation without coupling (the control).
+    #[arg(long)]
+    pub uncoupled: bool,
+    /// Tank length, m (formation: default 10, a 2 m wide flume; 3 is the
+    /// thesis tank, where the run ends at the far wall).
+    #[arg(long)]
+    pub tank_length: Option<f64>,
     /// Master seed.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -97,7 +122,7 @@ pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
             };
             Scenario::single(
                 kind,
-                check("freq", a.freq)?,
+                check("freq", a.freq.unwrap_or(2.5))?,
                 check("offset", a.offset)?,
                 check("duration", a.duration)?,
             )
@@ -113,10 +138,32 @@ pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
             s.dt = 2e-3;
             s
         }
+        "formation" => {
+            let d = FormationScenario::default();
+            let fs = FormationScenario {
+                diamond: a.diamond.clone().unwrap_or(d.diamond),
+                freq: check("freq", a.freq.unwrap_or(d.freq))?,
+                gamma: check("gamma", a.gamma.unwrap_or(d.gamma))?,
+                bits: a.bits.unwrap_or(d.bits),
+                delay: check("delay", a.delay.unwrap_or(d.delay))?,
+                rate: check("rate", a.rate.unwrap_or(d.rate))?,
+                coupling_start: check(
+                    "coupling-start",
+                    a.coupling_start.unwrap_or(d.coupling_start),
+                )?,
+                coupling: !a.uncoupled,
+                ..d
+            };
+            let mut s = Scenario::formation(fs, check("duration", a.duration)?, 1);
+            if let (Some(l), Some(t)) = (a.tank_length, s.tank.as_mut()) {
+                t.length = check("tank-length", l)?;
+            }
+            s
+        }
         path if path.ends_with(".toml") => Scenario::load(path).map_err(core)?,
         other => {
             return Err(CliError::Usage(format!(
-                "unknown simulation `{other}` (swim, turn, obstacle or a .toml file)"
+                "unknown simulation `{other}` (swim, turn, obstacle, formation or a .toml file)"
             )));
         }
     };
@@ -192,6 +239,30 @@ fn print_summary(out: &RunOutput, json: bool) -> CliResult {
     show("mean n_B", s.mean_n_b, "");
     show("success rate", s.success_rate, "");
     show("mean task time", s.mean_task_time_s, "s");
+    if let Some(f) = &s.formation {
+        println!(
+            "  diamond {:?}: {} fish, {} neighbour pairs",
+            f.diamond, f.fish, f.pairs
+        );
+        show("antiphase error", Some(f.max_antiphase_error), "rad (end)");
+        show("steady error", Some(f.steady_antiphase_error), "rad");
+        match f.sync_time {
+            Some(t) => show("sync time", Some(t), "s"),
+            None => println!("  {:<18} not within {} rad", "sync time", f.tolerance),
+        }
+        show("model sync time", f.model_sync_time, "s");
+        println!(
+            "  radio              {} frames sent, {} received, {} lost, {} corrupt ({:.0} % air time)",
+            f.radio.frames_sent,
+            f.radio.frames_received,
+            f.radio.deliveries_lost,
+            f.radio.frames_corrupt,
+            f.radio.utilization * 100.0
+        );
+        if f.ended_at_wall {
+            println!("  ended at the far wall");
+        }
+    }
     Ok(())
 }
 

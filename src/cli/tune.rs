@@ -3,7 +3,7 @@
 use std::sync::Mutex;
 
 use shoal_sim2d::FishParams;
-use shoal_sim2d::tune::{TuneSettings, to_table, tune};
+use shoal_sim2d::tune::{TuneSettings, search_amplitude_bounds, to_table, tune};
 
 use super::{CliError, CliResult};
 
@@ -34,6 +34,15 @@ pub struct TuneArgs {
     /// Master seed.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Servo limit of the amplitudes: the fraction of its small-signal
+    /// amplitude every servo must still reproduce at --servo-limit-freq
+    /// (0.85: the 15 % compression point; 0 disables the limit).
+    #[arg(long, default_value_t = 0.85)]
+    pub servo_tracking: f64,
+    /// Frequency of the servo limit, Hz (the thesis: servos limit the
+    /// amplitude beyond 2.5 Hz).
+    #[arg(long, default_value_t = 2.5)]
+    pub servo_limit_freq: f64,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -65,8 +74,17 @@ pub fn run(a: TuneArgs) -> CliResult {
         duration: a.duration,
         settle: a.duration / 2.0,
         seed: a.seed,
+        servo_tracking: a.servo_tracking,
+        servo_limit_freq: a.servo_limit_freq,
         ..TuneSettings::default()
     };
+    if !(a.servo_tracking == 0.0 || (a.servo_tracking > 0.0 && a.servo_tracking < 1.0)) {
+        return Err(CliError::Usage(
+            "--servo-tracking must be 0 or in (0, 1)".into(),
+        ));
+    }
+    let (lo, hi) = search_amplitude_bounds(&FishParams::default(), &settings)
+        .map_err(|e| CliError::Core(e.to_string()))?;
     let bar = Mutex::new(if a.quiet {
         None
     } else {
@@ -118,6 +136,11 @@ pub fn run(a: TuneArgs) -> CliResult {
             r.biases[1]
         );
     }
+    println!("amplitude bounds: [{lo:.4}, {hi:.4}] rad (servo limit)");
     println!("speed table: {}", a.out);
+    println!(
+        "(the simulated fish load crates/sim2d/data/speed_table_sim.toml by default; \
+         use it in a scenario with speed_table = \"PATH\")"
+    );
     Ok(())
 }

@@ -1,5 +1,7 @@
 //! Table 6.1 at full size: success rate of n_C = 1..6 pushing fish for the
 //! three obstacles (`cargo run --release -p shoal-sim2d --example table6_1 -- [TASKS]`).
+//! For refitting, `MU1`, `MU2`, `MU3` override the floor friction of an
+//! obstacle and `OBSTACLES=1,3` selects obstacles.
 use shoal_sim2d::scenario::ObstacleScenario;
 use shoal_sim2d::{Quiet, Scenario, run};
 
@@ -9,14 +11,27 @@ fn main() -> Result<(), shoal_sim2d::SimError> {
         .and_then(|a| a.parse().ok())
         .unwrap_or(100);
     println!("success rate (mean task time) of n_C pushers, {tasks} tasks each");
-    for number in 1..=3u8 {
-        print!("obstacle {number}:");
+    let only: Vec<u8> = std::env::var("OBSTACLES")
+        .unwrap_or_else(|_| "1,2,3".into())
+        .split(',')
+        .filter_map(|x| x.trim().parse().ok())
+        .collect();
+    for number in only {
+        let mut body = shoal_sim2d::ObstacleParams::number(number);
+        if let Some(mu) = std::env::var(format!("MU{number}"))
+            .ok()
+            .and_then(|v| v.parse().ok())
+        {
+            body.friction = mu;
+        }
+        print!("obstacle {number} (mu = {}):", body.friction);
         for k in 1..=6usize {
             let cfg = ObstacleScenario {
                 number,
                 fish: 6,
                 tasks,
                 fixed_pushers: Some(k),
+                body: Some(body.clone()),
                 ..Default::default()
             };
             let mut s = Scenario::obstacle(cfg, 7);

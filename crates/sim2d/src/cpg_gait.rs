@@ -15,6 +15,17 @@ fn peer(e: shoal_cpg::CpgError) -> SimError {
 /// smoothly (eq. 3.5) instead of jumping.
 const IDLE_FREQ: f64 = 0.5;
 
+/// The speed table the simulated fish load by default: the table `shoal
+/// tune` produced on this simulator (APSO, section 3.2), shipped in
+/// `crates/sim2d/data/speed_table_sim.toml` (a copy is
+/// `scenarios/speed_table_sim.toml`; a test keeps them equal).
+pub const DEFAULT_SPEED_TABLE_TOML: &str = include_str!("../data/speed_table_sim.toml");
+
+/// The shipped simulator-tuned speed table ([`DEFAULT_SPEED_TABLE_TOML`]).
+pub fn default_speed_table() -> Result<SpeedTable<f64>, SimError> {
+    SpeedTable::from_toml_str(DEFAULT_SPEED_TABLE_TOML).map_err(peer)
+}
+
 /// A [`Gait`] running `shoal_cpg::LinearCpg` under a transition layer.
 pub struct CpgGait {
     cpg: LinearCpg<f64, 3>,
@@ -23,8 +34,15 @@ pub struct CpgGait {
 }
 
 impl CpgGait {
-    /// A CPG at rest under the shipped speed table.
+    /// A CPG at rest under the shipped simulator-tuned speed table
+    /// ([`default_speed_table`]).
     pub fn new() -> Result<Self, SimError> {
+        Self::with_table(default_speed_table()?)
+    }
+
+    /// A CPG at rest under `shoal-cpg`'s thesis table (the thesis's rows at
+    /// 0.75 and 2.5 Hz, interpolated; `SpeedTable::thesis`).
+    pub fn thesis() -> Result<Self, SimError> {
         Self::with_table(SpeedTable::thesis())
     }
 

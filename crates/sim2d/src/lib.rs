@@ -9,6 +9,7 @@
 pub mod camera;
 pub mod cpg_gait;
 pub mod error;
+pub mod formation_run;
 pub mod gait;
 pub mod hydro;
 pub mod log;
@@ -22,6 +23,7 @@ pub mod world;
 
 pub use cpg_gait::CpgGait;
 pub use error::SimError;
+pub use formation_run::{FormationScenario, FormationSummary};
 pub use gait::{Gait, GaitShape, TravellingWave};
 pub use params::{BodyParams, FishParams, HydroParams, ServoParams};
 pub use run::{Monitor, Quiet, RunOutput, Summary, run};

@@ -2,7 +2,9 @@
 //! JSON-schema channels: `/tf` (a frame per fish), `/scene` (tank, obstacle,
 //! fish outlines and trails), `/events` (foxglove.Log), and per fish
 //! `/fish_i/state` (joint angles, CPG targets and phases, commands) and
-//! `/fish_i/camera` (the camera's observations); `/obstacle` (pose).
+//! `/fish_i/camera` (the camera's observations); `/obstacle` (pose);
+//! `/formation/phases` (formation scenario: first-joint phases, the
+//! neighbour pairs' phase differences and the max antiphase error).
 
 use serde_json::json;
 use shoal_link::mcap_log::{ChannelId, McapLogger, foxglove};
@@ -124,6 +126,26 @@ pub fn write_mcap<W: std::io::Write + std::io::Seek>(out: &RunOutput, w: W) -> R
     let obstacle_ch = log
         .add_foxglove_channel("/obstacle", foxglove::Schema::PosesInFrame)
         .map_err(link_err)?;
+    let formation_ch = match &out.formation {
+        Some(_) => Some(
+            log.add_channel(
+                "/formation/phases",
+                "shoal.sim.FormationPhases",
+                &json!({
+                    "type": "object",
+                    "properties": {
+                        "timestamp": {"type": "object"},
+                        "phases": {"type": "array", "items": {"type": "number"}},
+                        "pairs": {"type": "array", "items": {"type": "array"}},
+                        "differences": {"type": "array", "items": {"type": "number"}},
+                        "max_error": {"type": "number"}
+                    }
+                }),
+            )
+            .map_err(link_err)?,
+        ),
+        None => None,
+    };
     // Merge the streams in time order (frames, camera, events), frames first
     // at equal times, so that the file is sorted by log time.
     let mut cam_i = 0;
@@ -175,6 +197,20 @@ pub fn write_mcap<W: std::io::Write + std::io::Seek>(out: &RunOutput, w: W) -> R
                 &json!({"timestamp": foxglove::Time::from_ns(t), "joints": fish.joints,
                         "targets": fish.targets, "phases": fish.phases,
                         "nu": fish.command.0, "x": fish.command.1, "com": fish.com}),
+            )
+            .map_err(link_err)?;
+        }
+        if let (Some(ch), Some(rec)) = (formation_ch, &out.formation)
+            && fi < rec.errors.len()
+        {
+            let np = rec.pairs.len();
+            let phases: Vec<f64> = f.fish.iter().map(|x| x.phases[0]).collect();
+            log.write_json(
+                ch,
+                t,
+                &json!({"timestamp": foxglove::Time::from_ns(t), "phases": phases,
+                        "pairs": rec.pairs, "differences": &rec.differences[fi * np..(fi + 1) * np],
+                        "max_error": rec.errors[fi]}),
             )
             .map_err(link_err)?;
         }

@@ -61,7 +61,7 @@ impl Default for BodyParams {
             head_depth: 0.09,
             head_mass: 0.50,
             pectoral_position: 0.09,
-            pectoral_area: 0.007,
+            pectoral_area: 0.014,
             link_lengths: [0.06, 0.06, 0.03],
             link_widths: [0.05, 0.045, 0.035],
             link_depths: [0.075, 0.065, 0.05],
@@ -149,15 +149,26 @@ pub struct ServoParams {
     pub derivative_time: f64,
 }
 
+/// Mechanical time constant of the servos (calibrated, docs/sim-calibration.md):
+/// with the data sheet's transit time it gives the no-load speed and the
+/// reflected rotor inertia (7.5 rad/s and 4.2e-3 kg m^2 for the S3003).
+pub const SERVO_TIME_CONSTANT: f64 = 0.1;
+
+/// Proportional band of the servos' position loop, rad (calibrated).
+pub const SERVO_BAND: f64 = 0.1;
+
+/// Derivative time of the servos' position loop, s (calibrated).
+pub const SERVO_DERIVATIVE_TIME: f64 = 0.04;
+
 impl ServoParams {
     /// Futaba S3003 (joints 1 and 2): 3.2 kg·cm, 0.23 s/60 deg at 4.8 V.
     pub fn s3003() -> Self {
         Self {
             stall_torque: 3.2 * G / 100.0,
             transit_time: 0.23,
-            time_constant: 0.12,
-            proportional_band: 0.05,
-            derivative_time: 0.05,
+            time_constant: SERVO_TIME_CONSTANT,
+            proportional_band: SERVO_BAND,
+            derivative_time: SERVO_DERIVATIVE_TIME,
         }
     }
 
@@ -166,9 +177,9 @@ impl ServoParams {
         Self {
             stall_torque: 3.7 * G / 100.0,
             transit_time: 0.25,
-            time_constant: 0.12,
-            proportional_band: 0.05,
-            derivative_time: 0.05,
+            time_constant: SERVO_TIME_CONSTANT,
+            proportional_band: SERVO_BAND,
+            derivative_time: SERVO_DERIVATIVE_TIME,
         }
     }
 
@@ -259,7 +270,7 @@ impl Default for HydroParams {
             ca_body: 1.0,
             ca_fin: 0.3,
             added_mass_folded: 1.0,
-            c_tail: 0.5,
+            c_tail: 0.45,
         }
     }
 }

@@ -116,6 +116,10 @@ pub struct Summary {
     /// Final personalities.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub personalities: Option<Vec<f64>>,
+    /// The formation scenario's results (flattened: `max_antiphase_error`,
+    /// `sync_time`, `radio`, ...).
+    #[serde(flatten, skip_serializing_if = "Option::is_none")]
+    pub formation: Option<crate::formation_run::FormationSummary>,
 }
 
 /// Everything a run produces.
@@ -135,6 +139,8 @@ pub struct RunOutput {
     pub tank: Option<TankParams>,
     /// The obstacle and its initial pose, if any.
     pub obstacle: Option<(ObstacleParams, Pose2)>,
+    /// Per-frame formation data (formation scenario).
+    pub formation: Option<crate::formation_run::FormationRecord>,
 }
 
 /// Receives progress while a scenario runs (progress bars, pacing).
@@ -150,7 +156,7 @@ impl Monitor for Quiet {
     fn tick(&mut self, _: f64, _: f64) {}
 }
 
-fn frame(world: &World) -> Frame {
+pub(crate) fn frame(world: &World) -> Frame {
     let fish = (0..world.fish().len())
         .filter_map(|i| {
             let f = &world.fish()[i];
@@ -177,6 +183,10 @@ pub fn run(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimErro
     s.validate()?;
     match s.kind {
         Kind::Swim | Kind::Turn => run_single(s, monitor),
+        Kind::Formation => {
+            let fs = s.formation.clone().unwrap_or_default();
+            crate::formation_run::run_formation(s, &fs, monitor)
+        }
         Kind::Obstacle => {
             let o = s
                 .obstacle
@@ -199,7 +209,8 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
     } else {
         Pose2::default()
     };
-    world.add_fish(s.fish.clone(), start, Box::new(CpgGait::new()?))?;
+    let table = s.load_speed_table()?;
+    world.add_fish(s.fish.clone(), start, Box::new(CpgGait::with_table(table)?))?;
     let mut camera = Camera::new(s.camera.clone(), stream(s.seed, 0, 0))?;
     let total = (s.duration / s.dt).round() as u64;
     let log_every = ((s.log_period / s.dt).round() as u64).max(1);
@@ -211,6 +222,7 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
         tasks: Vec::new(),
         tank: s.tank.clone(),
         obstacle: None,
+        formation: None,
     };
     // Measurement over the last command segment, after it settles.
     let last = s
@@ -367,9 +379,14 @@ fn run_obstacle(
         .map(|(p, st)| (p.clone(), st))
         .ok_or_else(|| SimError::param("obstacle", "not built"))?;
     let n = o.fish;
+    let table = s.load_speed_table()?;
     for i in 0..n {
         let p = start_pose(i, n, &tank, &ob, [0.0; 3]);
-        world.add_fish(s.fish.clone(), p, Box::new(CpgGait::new()?))?;
+        world.add_fish(
+            s.fish.clone(),
+            p,
+            Box::new(CpgGait::with_table(table.clone())?),
+        )?;
     }
     let peer = |e: shoal_games::GamesError| SimError::Peer(format!("games: {e}"));
     let rate = UpdateRate::new(o.lambda).map_err(peer)?;
@@ -388,6 +405,7 @@ fn run_obstacle(
         tasks: Vec::new(),
         tank: Some(tank.clone()),
         obstacle: Some((ob.clone(), ob_start)),
+        formation: None,
     };
     let mut clock = 0.0; // time of the task start in the run's time line
     for task in 0..o.tasks {
@@ -407,7 +425,11 @@ fn run_obstacle(
         // Roles: None = undecided / waiting.
         let mut roles: Vec<Option<Role>> = vec![None; n];
         let mut initiator = None;
-        let decision: Vec<f64> = agents.iter().map(|a| a.decision_time(&mut rng)).collect();
+        // t_D in units of `decision_time_unit` seconds (section 6.2.1).
+        let decision: Vec<f64> = agents
+            .iter()
+            .map(|a| a.decision_time(&mut rng) * o.decision_time_unit)
+            .collect();
         if let Some(k) = o.fixed_pushers {
             // Table 6.1: k pushers chosen at random, from t = 0.
             let mut idx: Vec<usize> = (0..n).collect();

@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::camera::CameraParams;
 use crate::error::SimError;
+use crate::formation_run::FormationScenario;
 use crate::params::{FishParams, non_negative, positive};
 use crate::world::{ObstacleParams, TankParams};
 
@@ -18,6 +19,9 @@ pub enum Kind {
     Turn,
     /// N fish removing the obstacle, 100 tasks (chapter 6).
     Obstacle,
+    /// A diamond formation swimming forward with CPGs coupled by the
+    /// antiphase law through the simulated radio (section 4.3).
+    Formation,
 }
 
 /// A command step: from time `t` on, frequency `freq` and offset `offset`
@@ -51,6 +55,10 @@ pub struct ObstacleScenario {
     pub initial_personality: f64,
     /// Frequency the C-players swim and push at, Hz.
     pub push_freq: f64,
+    /// Seconds per unit of the decision time t_D ~ Exp(mean 1/s_i) of
+    /// section 6.2.1. Default 0.04 s, one camera frame of the host's
+    /// decision loop (section 2.2); see docs/sim-calibration.md.
+    pub decision_time_unit: f64,
     /// If set, every task has exactly this many pushers from t = 0 and no
     /// game (the measurement of Table 6.1).
     pub fixed_pushers: Option<usize>,
@@ -68,6 +76,7 @@ impl Default for ObstacleScenario {
             lambda: 0.9,
             initial_personality: 0.5,
             push_freq: 2.5,
+            decision_time_unit: 0.04,
             fixed_pushers: None,
             body: None,
         }
@@ -111,6 +120,12 @@ pub struct Scenario {
     /// Logging period of poses and joints, s.
     #[serde(default = "default_log_period")]
     pub log_period: f64,
+    /// Speed table (TOML or JSON, the format `shoal tune` writes) that every
+    /// fish's transition layer loads; a relative path is relative to the
+    /// scenario file (resolved when the file is parsed). Absent: the shipped
+    /// simulator-tuned table (`cpg_gait::default_speed_table`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub speed_table: Option<String>,
     /// The tank; swim and turn run in open water when absent.
     #[serde(default)]
     pub tank: Option<TankParams>,
@@ -126,6 +141,9 @@ pub struct Scenario {
     /// The obstacle experiment.
     #[serde(default)]
     pub obstacle: Option<ObstacleScenario>,
+    /// The formation experiment (defaults when absent).
+    #[serde(default)]
+    pub formation: Option<FormationScenario>,
     /// Output paths.
     #[serde(default)]
     pub output: OutputConfig,
@@ -153,6 +171,7 @@ impl Scenario {
             dt: default_dt(),
             duration,
             log_period: default_log_period(),
+            speed_table: None,
             tank: None,
             camera: CameraParams::default(),
             fish: FishParams::default(),
@@ -162,8 +181,19 @@ impl Scenario {
                 offset,
             }],
             obstacle: None,
+            formation: None,
             output: OutputConfig::default(),
         }
+    }
+
+    /// The formation scenario (section 4.3) in its default tank.
+    pub fn formation(cfg: FormationScenario, duration: f64, seed: u64) -> Self {
+        let mut s = Self::single(Kind::Formation, 0.0, 0.0, duration);
+        s.command.clear();
+        s.seed = seed;
+        s.tank = Some(FormationScenario::default_tank());
+        s.formation = Some(cfg);
+        s
     }
 
     /// The obstacle scenario with defaults.
@@ -179,7 +209,7 @@ impl Scenario {
 
     /// Parses TOML text; `file` names it in errors.
     pub fn from_toml_str(text: &str, file: &str) -> Result<Self, SimError> {
-        let s: Scenario = toml::from_str(text).map_err(|e| {
+        let mut s: Scenario = toml::from_str(text).map_err(|e| {
             let (line, column) = e
                 .span()
                 .map(|sp| line_col(text, sp.start))
@@ -203,7 +233,30 @@ impl Scenario {
             }
             other => other,
         })?;
+        if let Some(given) = s.speed_table.take() {
+            let path = resolve_relative(file, &given);
+            shoal_cpg::SpeedTable::<f64>::load(&path).map_err(|e| {
+                let (line, column) = find_key(text, "speed_table");
+                SimError::Scenario {
+                    file: file.to_string(),
+                    line,
+                    column,
+                    msg: format!("invalid `speed_table` {given:?}: {e}"),
+                }
+            })?;
+            s.speed_table = Some(path);
+        }
         Ok(s)
+    }
+
+    /// The speed table the fish load: the file of `speed_table`, or the
+    /// shipped simulator-tuned table.
+    pub fn load_speed_table(&self) -> Result<shoal_cpg::SpeedTable<f64>, SimError> {
+        match &self.speed_table {
+            Some(p) => shoal_cpg::SpeedTable::<f64>::load(p)
+                .map_err(|e| SimError::param("speed_table", e.to_string())),
+            None => crate::cpg_gait::default_speed_table(),
+        }
     }
 
     /// Reads and parses a scenario file.
@@ -227,6 +280,11 @@ impl Scenario {
             return Err(SimError::param("duration", "must be at most 36000 s"));
         }
         positive("log_period", self.log_period)?;
+        if let Some(p) = &self.speed_table
+            && p.trim().is_empty()
+        {
+            return Err(SimError::param("speed_table", "must be a file path"));
+        }
         if let Some(t) = &self.tank {
             t.validate()?;
         }
@@ -282,6 +340,15 @@ impl Scenario {
                 if !(0.5..=3.0).contains(&o.push_freq) {
                     return Err(SimError::param("push_freq", "must be in [0.5, 3.0] Hz"));
                 }
+                if !(o.decision_time_unit.is_finite()
+                    && o.decision_time_unit > 0.0
+                    && o.decision_time_unit <= 10.0)
+                {
+                    return Err(SimError::param(
+                        "decision_time_unit",
+                        "must be in (0, 10] s",
+                    ));
+                }
                 if let Some(k) = o.fixed_pushers
                     && k > o.fish
                 {
@@ -291,8 +358,39 @@ impl Scenario {
                     b.validate()?;
                 }
             }
+            Kind::Formation => {
+                positive("duration", self.duration)?;
+                if !self.command.is_empty() {
+                    return Err(SimError::param(
+                        "command",
+                        "kind = \"formation\" takes no [[command]] (set [formation] freq)",
+                    ));
+                }
+                let tank = self
+                    .tank
+                    .clone()
+                    .unwrap_or_else(FormationScenario::default_tank);
+                self.formation.clone().unwrap_or_default().validate(
+                    self.duration,
+                    self.dt,
+                    &tank,
+                )?;
+            }
         }
         Ok(())
+    }
+}
+
+/// `path` relative to the directory of the scenario file `file` (unchanged
+/// if absolute, or if `file` has no directory).
+fn resolve_relative(file: &str, path: &str) -> String {
+    let p = std::path::Path::new(path);
+    if p.is_absolute() {
+        return path.to_string();
+    }
+    match std::path::Path::new(file).parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => dir.join(p).to_string_lossy().into_owned(),
+        _ => path.to_string(),
     }
 }
 

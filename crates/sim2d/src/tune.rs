@@ -29,8 +29,17 @@ pub struct TuneSettings {
     pub dt: f64,
     /// Master seed (each frequency's APSO gets its own stream).
     pub seed: u64,
-    /// Bounds of the amplitudes R_i, rad ("the physical limitation of servomotors").
+    /// Outer bounds of the amplitudes R_i, rad. The upper bound actually
+    /// searched is the smaller of this and the servo limit
+    /// ([`servo_amplitude_limit`] at `servo_limit_freq`), "the physical
+    /// limitation of servomotors" of section 3.2.
     pub amplitude_bounds: (f64, f64),
+    /// Frequency (Hz) at which the servos must still reproduce the commanded
+    /// amplitude (the thesis: amplitude limited only beyond 2.5 Hz).
+    pub servo_limit_freq: f64,
+    /// Fraction of the commanded amplitude every servo must reproduce at
+    /// `servo_limit_freq` (0 disables the servo limit).
+    pub servo_tracking: f64,
     /// Bounds of the phase biases, rad.
     pub bias_bounds: (f64, f64),
 }
@@ -46,6 +55,8 @@ impl Default for TuneSettings {
             dt: 2e-3,
             seed: 1,
             amplitude_bounds: (0.05, 0.6),
+            servo_limit_freq: 2.5,
+            servo_tracking: 0.85,
             bias_bounds: (-2.5, 0.0),
         }
     }
@@ -95,8 +106,90 @@ pub fn gait_speed(
     Ok(measure(params, Box::new(g), freq, 0.0, s.duration, s.settle, s.dt)?.speed)
 }
 
+/// The servo limit of the APSO spectrum (section 3.2: "the spectrum of a
+/// particle is determined by the physical limitation of servomotors"): the
+/// servos' compression point. Commanded R_1 = R_2 = R_3 = A with the
+/// thesis's 2.5 Hz phase biases at `freq`, joint j of the fish in water
+/// moves with amplitude a_j(A) (half its peak-to-peak angle after settling);
+/// its small-signal gain is g_j = a_j(A0) / A0 at A0 = 0.02 rad (inside the
+/// proportional band, where the servo is linear). The limit is the largest A
+/// with a_j(A) >= `tracking` g_j A for every joint: beyond it the drive
+/// saturates and the amplitude is set by the servos' torque and speed, not
+/// by the command (with `tracking` = 0.9: the 10 % compression point).
+/// Found by bisection in [A0, 1.0] rad (14 steps, 4 s runs).
+pub fn servo_amplitude_limit(
+    params: &FishParams,
+    freq: f64,
+    tracking: f64,
+    dt: f64,
+) -> Result<f64, SimError> {
+    if !(freq.is_finite() && (0.5..=3.0).contains(&freq)) {
+        return Err(SimError::param(
+            "servo_limit_freq",
+            "must be in [0.5, 3.0] Hz",
+        ));
+    }
+    if !(tracking.is_finite() && tracking > 0.0 && tracking < 1.0) {
+        return Err(SimError::param("servo_tracking", "must be in (0, 1)"));
+    }
+    let b = crate::gait::GaitShape::thesis_2p5hz().biases;
+    let amplitudes = |a: f64| -> Result<[f64; 3], SimError> {
+        let g = fixed_gait(freq, [a; 3], b)?;
+        Ok(measure(params, Box::new(g), freq, 0.0, 4.0, 2.0, dt)?.joint_amplitudes)
+    };
+    const A0: f64 = 0.02;
+    let gain = amplitudes(A0)?.map(|x| x / A0);
+    if gain.iter().any(|g| !(g.is_finite() && *g > 0.0)) {
+        return Err(SimError::param(
+            "servo_tracking",
+            format!("the servos do not move at {freq} Hz"),
+        ));
+    }
+    let ok = |a: f64| -> Result<bool, SimError> {
+        let m = amplitudes(a)?;
+        Ok((0..3).all(|j| m[j] >= tracking * gain[j] * a))
+    };
+    let (mut lo, mut hi) = (A0, 1.0);
+    if ok(hi)? {
+        return Ok(hi);
+    }
+    for _ in 0..14 {
+        let mid = 0.5 * (lo + hi);
+        if ok(mid)? {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Ok(lo)
+}
+
+/// The amplitude bounds the APSO searches: `amplitude_bounds`, the upper
+/// one lowered to the servo limit when `servo_tracking > 0`.
+pub fn search_amplitude_bounds(
+    params: &FishParams,
+    s: &TuneSettings,
+) -> Result<(f64, f64), SimError> {
+    let (lo, hi) = s.amplitude_bounds;
+    if !(lo.is_finite() && hi.is_finite() && 0.0 < lo && lo < hi) {
+        return Err(SimError::param("amplitude_bounds", "need 0 < lo < hi"));
+    }
+    if s.servo_tracking == 0.0 {
+        return Ok((lo, hi));
+    }
+    let lim = servo_amplitude_limit(params, s.servo_limit_freq, s.servo_tracking, s.dt)?;
+    if lim <= lo {
+        return Err(SimError::param(
+            "servo_tracking",
+            format!("servo limit {lim} rad is below the lower amplitude bound {lo}"),
+        ));
+    }
+    Ok((lo, hi.min(lim)))
+}
+
 /// Tunes every frequency (in parallel; results do not depend on the thread
-/// count). `progress` is called once per finished frequency.
+/// count). `progress` is called once per finished frequency. The amplitude
+/// bounds are [`search_amplitude_bounds`].
 pub fn tune(
     params: &FishParams,
     s: &TuneSettings,
@@ -113,7 +206,7 @@ pub fn tune(
             ));
         }
     }
-    let (alo, ahi) = s.amplitude_bounds;
+    let (alo, ahi) = search_amplitude_bounds(params, s)?;
     let (blo, bhi) = s.bias_bounds;
     let rows: Result<Vec<TunedRow>, SimError> = s
         .freqs
@@ -157,4 +250,34 @@ pub fn to_table(rows: &[TunedRow]) -> Result<SpeedTable<f64>, SimError> {
         .map(|r| SpeedRow::new(r.freq, r.amplitudes, r.biases, Provenance::Tuned))
         .collect();
     SpeedTable::from_rows(&r.map_err(peer)?).map_err(peer)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn servo_limit_settings_are_validated() {
+        let p = FishParams::default();
+        for (f, t) in [
+            (2.5, 0.0),
+            (2.5, 1.0),
+            (2.5, f64::NAN),
+            (0.2, 0.85),
+            (4.0, 0.85),
+        ] {
+            assert!(servo_amplitude_limit(&p, f, t, 2e-3).is_err(), "{f} {t}");
+        }
+        let s = TuneSettings {
+            amplitude_bounds: (0.3, 0.2),
+            ..TuneSettings::default()
+        };
+        assert!(search_amplitude_bounds(&p, &s).is_err());
+        // Without the servo limit the outer bounds are searched as given.
+        let s = TuneSettings {
+            servo_tracking: 0.0,
+            ..TuneSettings::default()
+        };
+        assert_eq!(search_amplitude_bounds(&p, &s).unwrap(), (0.05, 0.6));
+    }
 }

@@ -84,9 +84,9 @@ impl ObstacleParams {
         // thresholds T are not proportional to the masses, so one Coulomb
         // coefficient cannot fit all three; docs/sim-calibration.md).
         let (mass, friction) = match k {
-            2 => (2.0, 0.153),
-            3 => (2.5, 0.204),
-            _ => (1.6, 0.14),
+            2 => (2.0, 0.12),
+            3 => (2.5, 0.165),
+            _ => (1.6, 0.106),
         };
         Self {
             mass,

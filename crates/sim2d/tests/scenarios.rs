@@ -118,8 +118,8 @@ fn tune_finds_a_reproducible_gait_and_a_loadable_table() {
         freqs: vec![1.0, 2.5],
         particles: 4,
         iterations: 3,
-        duration: 3.0,
-        settle: 1.5,
+        duration: 4.0,
+        settle: 2.0,
         ..TuneSettings::default()
     };
     let p = FishParams::default();
