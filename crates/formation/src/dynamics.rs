@@ -171,8 +171,9 @@ macro_rules! for_chunks {
 
 /// A pass over one chunk of nodes. `run` is always inlined, so that under
 /// `std` it is compiled inside pulp's AVX2 / AVX-512 dispatch targets and
-/// auto-vectorized for them. Rust never contracts `a * b + c` into an FMA,
-/// so every instruction set gives the same bits as the SSE2 baseline.
+/// auto-vectorized for them. Rust never contracts `a * b + c` into an FMA
+/// on its own and the explicit fused multiply-adds of [`crate::math`] are
+/// correctly rounded, so every instruction set gives the same bits.
 trait Kernel {
     fn run(self);
 }

@@ -2,8 +2,12 @@
 //!
 //! [`sincos`] is the one sine/cosine of the crate. Its fast path is a
 //! branch-free Cody-Waite reduction to [-pi/4, pi/4] followed by the fdlibm
-//! minimax polynomials, written so that LLVM vectorizes [`sincos_block`]
-//! (no FMA contraction, so the scalar and vector paths give identical bits).
+//! minimax polynomials in explicit fused multiply-adds, written so that
+//! LLVM vectorizes [`sincos_block`]. A fused multiply-add is correctly
+//! rounded wherever it runs (AVX2/AVX-512 instructions, the C library,
+//! `libm::fma` on the firmware), so the scalar and vector paths and the
+//! robots give identical bits. On x86 CPUs without FMA (before 2013) the
+//! simulators fall back to the software `fma` and run ~10x slower.
 //! Arguments with |x| > [`FAST_LIMIT`] (and NaN/inf) fall back to `libm`.
 //!
 //! Accuracy (checked in the tests against `libm` on 10^6 points): absolute
@@ -36,16 +40,35 @@ const C4: f64 = -2.755_731_435_139_066_3e-7;
 const C5: f64 = 2.087_572_321_298_175e-9;
 const C6: f64 = -1.135_964_755_778_819_5e-11;
 
+/// `a * b + c` with one rounding (IEEE fused multiply-add). Correctly
+/// rounded everywhere, so the hardware instruction (AVX2/AVX-512 inside
+/// the simulators' dispatch), the C library's `fma` and `libm::fma` (no_std,
+/// the firmware) all give the same bits.
+#[inline(always)]
+fn fma(a: f64, b: f64, c: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        a.mul_add(b, c)
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        libm::fma(a, b, c)
+    }
+}
+
 /// The polynomial path (valid for |x| <= FAST_LIMIT), branch-free.
 #[inline(always)]
 fn sincos_poly(x: f64) -> (f64, f64) {
-    let t = x * FRAC_2_PI + MAGIC;
+    let t = fma(x, FRAC_2_PI, MAGIC);
     let q = t.to_bits() & 3;
     let k = t - MAGIC;
-    let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    // k * PIO2_1 and k * PIO2_2 are exact (33-bit constants, |k| < 2^20).
+    let r = fma(-k, PIO2_3, fma(-k, PIO2_2, fma(-k, PIO2_1, x)));
     let z = r * r;
-    let ps = r + r * z * (S1 + z * (S2 + z * (S3 + z * (S4 + z * (S5 + z * S6)))));
-    let pc = 1.0 - 0.5 * z + z * z * (C1 + z * (C2 + z * (C3 + z * (C4 + z * (C5 + z * C6)))));
+    let sp = fma(z, fma(z, fma(z, fma(z, fma(z, S6, S5), S4), S3), S2), S1);
+    let cp = fma(z, fma(z, fma(z, fma(z, fma(z, C6, C5), C4), C3), C2), C1);
+    let ps = fma(r * z, sp, r);
+    let pc = fma(z * z, cp, fma(-0.5, z, 1.0));
     let sb = ps.to_bits();
     let cb = pc.to_bits();
     let swap = (q & 1).wrapping_neg();
@@ -155,6 +178,30 @@ mod tests {
         assert_eq!(sincos(x), (libm::sin(x), libm::cos(x)));
         assert!(sincos(f64::NAN).0.is_nan());
         assert!(sincos(f64::INFINITY).1.is_nan());
+    }
+
+    /// The firmware's `libm::fma` and the host's `f64::mul_add` (hardware
+    /// or C library) are both correctly rounded: same bits, so [`sincos`]
+    /// is the same function on board and in the simulators.
+    #[test]
+    fn software_and_hardware_fma_agree_bitwise() {
+        let mut s = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            // Finite values over many binades, both signs.
+            let e = (s >> 52) % 200;
+            f64::from_bits((s & 0x800F_FFFF_FFFF_FFFF) | ((e + 923) << 52))
+        };
+        for _ in 0..200_000 {
+            let (a, b, c) = (next(), next(), next());
+            assert_eq!(
+                libm::fma(a, b, c).to_bits(),
+                a.mul_add(b, c).to_bits(),
+                "{a} {b} {c}"
+            );
+        }
     }
 
     #[test]

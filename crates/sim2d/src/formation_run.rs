@@ -558,16 +558,7 @@ pub fn run_formation(
     let mut camera = Camera::new(s.camera.clone(), stream(s.seed, 0, 3))?;
     let total = (s.duration / s.dt).round() as u64;
     let log_every = ((s.log_period / s.dt).round() as u64).max(1);
-    let mut out = RunOutput {
-        summary: Summary::default(),
-        frames: Vec::new(),
-        camera: Vec::new(),
-        events: Vec::new(),
-        tasks: Vec::new(),
-        tank: Some(tank.clone()),
-        obstacle: None,
-        formation: None,
-    };
+    let mut out = RunOutput::empty(Some(tank.clone()));
     let mut rec = FormationRecord {
         pairs: pairs.clone(),
         lanes: lanes.clone(),

@@ -143,6 +143,22 @@ pub struct RunOutput {
     pub formation: Option<crate::formation_run::FormationRecord>,
 }
 
+impl RunOutput {
+    /// An output with nothing recorded yet, for a run in `tank` (if any).
+    pub fn empty(tank: Option<TankParams>) -> Self {
+        Self {
+            summary: Summary::default(),
+            frames: Vec::new(),
+            camera: Vec::new(),
+            events: Vec::new(),
+            tasks: Vec::new(),
+            tank,
+            obstacle: None,
+            formation: None,
+        }
+    }
+}
+
 /// Receives progress while a scenario runs (progress bars, pacing).
 pub trait Monitor {
     /// Called every logged frame with the simulated time and the fraction done.
@@ -214,16 +230,7 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
     let mut camera = Camera::new(s.camera.clone(), stream(s.seed, 0, 0))?;
     let total = (s.duration / s.dt).round() as u64;
     let log_every = ((s.log_period / s.dt).round() as u64).max(1);
-    let mut out = RunOutput {
-        summary: Summary::default(),
-        frames: Vec::new(),
-        camera: Vec::new(),
-        events: Vec::new(),
-        tasks: Vec::new(),
-        tank: s.tank.clone(),
-        obstacle: None,
-        formation: None,
-    };
+    let mut out = RunOutput::empty(s.tank.clone());
     // Measurement over the last command segment, after it settles.
     let last = s
         .command
@@ -398,14 +405,8 @@ fn run_obstacle(
     let log_every = ((s.log_period / s.dt).round() as u64).max(1);
     let steps_per_task = (o.time_limit / s.dt).round() as u64;
     let mut out = RunOutput {
-        summary: Summary::default(),
-        frames: Vec::new(),
-        camera: Vec::new(),
-        events: Vec::new(),
-        tasks: Vec::new(),
-        tank: Some(tank.clone()),
         obstacle: Some((ob.clone(), ob_start)),
-        formation: None,
+        ..RunOutput::empty(Some(tank.clone()))
     };
     let mut clock = 0.0; // time of the task start in the run's time line
     for task in 0..o.tasks {

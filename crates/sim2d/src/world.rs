@@ -137,6 +137,9 @@ struct StripState {
 pub struct Fish {
     params: FishParams,
     bodies: [RigidBodyHandle; 4],
+    /// Dry mass (kg) and centre of mass along the body's local x (m) of
+    /// each body, without the folded-in added mass of the water.
+    dry: [(f64, f64); 4],
     strips: [SegmentStrips; 4],
     prev: [Vec<StripState>; 4],
     gait: Box<dyn Gait>,
@@ -490,6 +493,7 @@ impl World {
         self.fish.push(Fish {
             params,
             bodies: handles,
+            dry: segs.map(|(m, com, _, _)| (m, com)),
             strips,
             prev,
             gait,
@@ -630,24 +634,20 @@ impl World {
         ))
     }
 
-    /// The centre of mass of fish `i` (all four bodies), m.
+    /// The centre of mass of fish `i` (all four bodies, dry masses: the
+    /// robot itself, not the water entrained with it), m.
     pub fn fish_com(&self, i: usize) -> Option<V2> {
         let f = self.fish.get(i)?;
         let mut m = 0.0;
         let mut c = [0.0; 2];
-        for h in f.bodies {
-            let rb = &self.bodies[h];
-            let mm = rb.mass() as f64;
-            let p = v2(rb.center_of_mass());
+        for (&h, &(mm, x)) in f.bodies.iter().zip(&f.dry) {
+            let p = v2(self.bodies[h]
+                .position()
+                .transform_point(Vector::new(x as Real, 0.0)));
             c = hydro::add(c, hydro::scale(p, mm));
             m += mm;
         }
-        if m > 0.0 {
-            Some(hydro::scale(c, 1.0 / m))
-        } else {
-            // Mass properties are computed by rapier at the first step.
-            Some(v2(self.bodies[f.bodies[0]].translation()))
-        }
+        (m > 0.0).then(|| hydro::scale(c, 1.0 / m))
     }
 
     /// The outline points of fish `i`: nose, joints 1..3, fin root, trailing
