@@ -215,6 +215,9 @@ pub fn execute(s: &Scenario, realtime: bool, quiet: bool) -> CliResult<RunOutput
 }
 
 fn print_summary(out: &RunOutput, json: bool) -> CliResult {
+    for e in out.events.iter().filter(|e| e.kind == "warning") {
+        eprintln!("shoal: warning: {}", e.text);
+    }
     if json {
         let t = serde_json::to_string_pretty(&out.summary)
             .map_err(|e| CliError::Core(e.to_string()))?;

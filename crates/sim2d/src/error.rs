@@ -2,6 +2,16 @@
 
 use std::fmt;
 
+/// `:line:column`, or nothing when the position is unknown (line 0: the
+/// key is missing from the file).
+fn position(line: usize, column: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(":{line}:{column}")
+    }
+}
+
 /// Everything that can go wrong in the simulator; user input never panics.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
@@ -14,7 +24,7 @@ pub enum SimError {
         msg: String,
     },
     /// A scenario file could not be parsed or validated.
-    #[error("{file}:{line}:{column}: {msg}")]
+    #[error("{file}{}: {msg}", position(*line, *column))]
     Scenario {
         /// The file (or `<string>`).
         file: String,

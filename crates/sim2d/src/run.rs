@@ -302,10 +302,22 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
     let path_time =
         samples.last().map(|l| l.0).unwrap_or(0.0) - samples.first().map(|f| f.0).unwrap_or(0.0);
     let speed = if path_time > 0.0 {
-        path / path_time
+        Some(path / path_time)
     } else {
-        steady_speed(&samples, settle).unwrap_or(0.0)
+        steady_speed(&samples, settle)
     };
+    if speed.is_none() {
+        out.events.push(Event {
+            t: world.time(),
+            kind: "warning".into(),
+            fish: Some(0),
+            text: format!(
+                "the run is too short to measure the speed: it settles until t = {settle:.2} s \
+                 and needs two beat periods ({:.2} s) after that",
+                2.0 * period
+            ),
+        });
+    }
     let pts: Vec<V2> = samples.iter().map(|p| p.1).collect();
     let mut turn = 0.0;
     for w in heads.windows(2) {
@@ -320,12 +332,8 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
         seed: s.seed,
         sim_time_s: world.time(),
         steps: world.steps(),
-        speed_cm_s: Some(speed * 100.0),
-        camera_speed_cm_s: Some(if cam_speed.1 > 0 {
-            cam_speed.0 / cam_speed.1 as f64 * 100.0
-        } else {
-            0.0
-        }),
+        speed_cm_s: speed.map(|v| v * 100.0),
+        camera_speed_cm_s: (cam_speed.1 > 0).then(|| cam_speed.0 / cam_speed.1 as f64 * 100.0),
         yaw_rate_rad_s: Some(yaw),
         ..Summary::default()
     };

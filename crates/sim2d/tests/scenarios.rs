@@ -146,3 +146,24 @@ fn tune_finds_a_reproducible_gait_and_a_loadable_table() {
     // Same seed, same result, whatever the thread count.
     assert_eq!(tune(&p, &s, &|_| {}).unwrap(), rows);
 }
+
+#[test]
+fn too_short_a_run_reports_no_speed_and_says_why() {
+    // 3 s at 1 Hz: the speed is measured from t = 2 s over two beats, which
+    // do not fit; the summary must not claim 0 cm/s.
+    let mut s = Scenario::single(Kind::Swim, 1.0, 0.0, 3.0);
+    s.dt = 2e-3;
+    let out = run(&s, &mut Quiet).unwrap();
+    assert_eq!(out.summary.speed_cm_s, None);
+    assert!(
+        out.events
+            .iter()
+            .any(|e| e.kind == "warning" && e.text.contains("too short"))
+    );
+    // Long enough: a positive speed and no warning.
+    let mut s = Scenario::single(Kind::Swim, 1.0, 0.0, 8.0);
+    s.dt = 2e-3;
+    let out = run(&s, &mut Quiet).unwrap();
+    assert!(out.summary.speed_cm_s.unwrap() > 5.0);
+    assert!(out.events.iter().all(|e| e.kind != "warning"));
+}
