@@ -73,15 +73,20 @@ def test_default_scenario_parses() -> None:
     assert 'kind = "obstacle"' in sim.default_scenario()
 
 
-def test_calibration_script(tmp_path) -> None:
-    script = os.path.join(HERE, "..", "examples", "sim_calibration.py")
+def _script_draws_a_png(tmp_path, name: str) -> None:
+    """Runs python/examples/<name>.py at reduced size and checks its PNG."""
+    script = os.path.join(HERE, "..", "examples", f"{name}.py")
     subprocess.run([sys.executable, script, str(tmp_path), "--quick"], check=True)
-    png = tmp_path / "sim_calibration.png"
+    png = tmp_path / f"{name}.png"
     assert png.stat().st_size > 20_000
     import matplotlib.image as mpimg
 
     img = mpimg.imread(str(png))
     assert img.std() > 0.05  # not blank
+
+
+def test_calibration_script(tmp_path) -> None:
+    _script_draws_a_png(tmp_path, "sim_calibration")
 
 
 def test_formation_reaches_antiphase_and_returns_phases(tmp_path) -> None:
@@ -119,11 +124,4 @@ def test_formation_reaches_antiphase_and_returns_phases(tmp_path) -> None:
 
 
 def test_formation_script(tmp_path) -> None:
-    script = os.path.join(HERE, "..", "examples", "sim_formation.py")
-    subprocess.run([sys.executable, script, str(tmp_path), "--quick"], check=True)
-    png = tmp_path / "sim_formation.png"
-    assert png.stat().st_size > 20_000
-    import matplotlib.image as mpimg
-
-    img = mpimg.imread(str(png))
-    assert img.std() > 0.05  # not blank
+    _script_draws_a_png(tmp_path, "sim_formation")

@@ -252,12 +252,18 @@ fn sincos_pass(x: &[f64], tables: &mut Tables, par: Parallelism) {
     });
 }
 
-/// Marks a [`Segment`] whose indices are gathered one by one.
-const GATHER: i32 = i32::MIN;
-
-/// Marks a [`Segment`] of padding (the nodes have fewer than k + 1
-/// neighbours): nothing is read, as in the CSR form.
-const SKIP: i32 = i32::MIN + 1;
+/// How a [`Segment`] reads the k-th neighbour of each of its nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Read {
+    /// Node i's neighbour is i + offset for every node of the segment: one
+    /// contiguous, vectorized read.
+    Offset(i64),
+    /// Arbitrary neighbours, gathered one by one.
+    Gather,
+    /// Padding (the nodes have fewer than k + 1 neighbours): nothing is
+    /// read, as in the CSR form.
+    Skip,
+}
 
 /// Smallest graph that gets a [`GatherPlan`]; smaller ones (where walking
 /// the plan costs more than it saves) use the CSR rows.
@@ -266,15 +272,13 @@ const PLAN_MIN: usize = 2 * BLOCK;
 /// Shortest run of a common offset that [`gather_plan`] reads contiguously.
 const MIN_RUN: usize = 8;
 
-/// A run of nodes `start..end` whose k-th padded-row entries are either
-/// `i + offset` for every node i of the run (one contiguous, vectorized
-/// read), arbitrary neighbours (`offset == GATHER`, a gather) or padding
-/// (`offset == SKIP`).
+/// A run of nodes `start..end` whose k-th padded-row entries are read the
+/// same way.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 struct Segment {
     start: u32,
     end: u32,
-    offset: i32,
+    read: Read,
 }
 
 /// The gather plan of padded rows: for each column k, the segments
@@ -296,13 +300,13 @@ fn gather_plan(width: usize, rows: &[u32], n: usize) -> GatherPlan {
         first: vec![0],
     };
     for k in 0..width {
-        // The kind of node i's k-th entry: SKIP, or its offset j - i.
+        // How node i's k-th entry would be read on its own.
         let kind = |i: usize| {
             let j = rows[i * width + k] as usize;
             if j >= n {
-                SKIP
+                Read::Skip
             } else {
-                i32::try_from(j as i64 - i as i64).map_or(GATHER, |d| d.max(SKIP + 1))
+                Read::Offset(j as i64 - i as i64)
             }
         };
         let column_start = plan.segments.len();
@@ -314,22 +318,20 @@ fn gather_plan(width: usize, rows: &[u32], n: usize) -> GatherPlan {
             while e < n && kind(e) == d {
                 e += 1;
             }
-            // Offsets equal to SKIP + 1 or beyond +-2^31 (never on real
-            // graphs) and short runs are gathered.
-            let offset = match d {
-                SKIP => SKIP,
-                d if e - i >= MIN_RUN && d > SKIP + 1 => d,
-                _ => GATHER,
+            // Short runs of a common offset are gathered.
+            let read = match d {
+                Read::Offset(_) if e - i < MIN_RUN => Read::Gather,
+                d => d,
             };
-            let merge = offset == GATHER
+            let merge = read == Read::Gather
                 && segments.len() > column_start
-                && segments.last().is_some_and(|l| l.offset == GATHER);
+                && segments.last().is_some_and(|l| l.read == Read::Gather);
             match segments.last_mut() {
                 Some(last) if merge => last.end = e as u32,
                 _ => segments.push(Segment {
                     start: i as u32,
                     end: e as u32,
-                    offset,
+                    read,
                 }),
             }
             i = e;
@@ -467,14 +469,14 @@ impl<'a> Rhs<'a> {
                         }
                     };
                 }
-                match seg.offset {
-                    SKIP => {
+                match seg.read {
+                    Read::Skip => {
                         if k == 0 {
                             sa.fill(0.0);
                             ca.fill(0.0);
                         }
                     }
-                    GATHER => {
+                    Read::Gather => {
                         let r = &rows[a * K..b * K];
                         for ((s, c), row) in sa.iter_mut().zip(ca.iter_mut()).zip(r.chunks_exact(K))
                         {
@@ -482,8 +484,8 @@ impl<'a> Rhs<'a> {
                             read!(s, c, sin[j], cos[j]);
                         }
                     }
-                    d => {
-                        let ja = (a as i64 + i64::from(d)) as usize;
+                    Read::Offset(d) => {
+                        let ja = (a as i64 + d) as usize;
                         let jb = ja + (b - a);
                         for ((s, c), (&x, &y)) in sa
                             .iter_mut()
@@ -603,45 +605,23 @@ impl<const S: usize> Rk4Chunk<'_, S> {
             let kb = &mut w.k[..m];
             let xb = &mut w.x[..m];
             rhs.velocities(tables, base + start, kb, (&mut w.ss[..], &mut w.cc[..]));
-            // Element-wise RK4 bookkeeping: a plain loop the compiler vectorizes.
-            match S {
-                1 => {
-                    for (((a, x), &k), &yv) in ab
-                        .iter_mut()
-                        .zip(xb.iter_mut())
-                        .zip(kb.iter())
-                        .zip(yb.iter())
-                    {
-                        *a = k;
-                        *x = yv + 0.5 * h * k;
-                    }
+            // Element-wise RK4 bookkeeping: a plain loop the compiler
+            // vectorizes. Stages 1-3 accumulate k1 + 2 k2 + 2 k3 and form the
+            // next stage state y + c h k (c = 1/2, 1/2, 1); stage 4 finishes.
+            if S < 4 {
+                let c = if S == 3 { 1.0 } else { 0.5 };
+                for (((a, x), &k), &yv) in ab
+                    .iter_mut()
+                    .zip(xb.iter_mut())
+                    .zip(kb.iter())
+                    .zip(yb.iter())
+                {
+                    *a = if S == 1 { k } else { *a + 2.0 * k };
+                    *x = yv + c * h * k;
                 }
-                2 => {
-                    for (((a, x), &k), &yv) in ab
-                        .iter_mut()
-                        .zip(xb.iter_mut())
-                        .zip(kb.iter())
-                        .zip(yb.iter())
-                    {
-                        *a += 2.0 * k;
-                        *x = yv + 0.5 * h * k;
-                    }
-                }
-                3 => {
-                    for (((a, x), &k), &yv) in ab
-                        .iter_mut()
-                        .zip(xb.iter_mut())
-                        .zip(kb.iter())
-                        .zip(yb.iter())
-                    {
-                        *a += 2.0 * k;
-                        *x = yv + h * k;
-                    }
-                }
-                _ => {
-                    for ((yv, &a), &k) in yb.iter_mut().zip(ab.iter()).zip(kb.iter()) {
-                        *yv += h / 6.0 * (a + k);
-                    }
+            } else {
+                for ((yv, &a), &k) in yb.iter_mut().zip(ab.iter()).zip(kb.iter()) {
+                    *yv += h / 6.0 * (a + k);
                 }
             }
             if S < 4 {
@@ -1123,18 +1103,18 @@ mod tests {
             for w in segs.windows(2) {
                 assert_eq!(w[0].end, w[1].start);
             }
-            for s in segs.iter().filter(|s| s.offset == SKIP) {
+            for s in segs.iter().filter(|s| s.read == Read::Skip) {
                 for i in s.start as usize..s.end as usize {
                     assert_eq!(rows[i * width + k] as usize, n);
                 }
             }
-            for s in segs
-                .iter()
-                .filter(|s| s.offset != GATHER && s.offset != SKIP)
-            {
+            for (s, d) in segs.iter().filter_map(|s| match s.read {
+                Read::Offset(d) => Some((s, d)),
+                _ => None,
+            }) {
                 assert!((s.end - s.start) as usize >= MIN_RUN);
                 for i in s.start as usize..s.end as usize {
-                    assert_eq!(rows[i * width + k] as i64, i as i64 + i64::from(s.offset));
+                    assert_eq!(rows[i * width + k] as i64, i as i64 + d);
                 }
                 contiguous += (s.end - s.start) as usize;
             }
@@ -1177,7 +1157,7 @@ mod tests {
             let m = PhaseModel::new(g, 4.69, 1.3).unwrap();
             let n = m.len();
             assert!(n >= PLAN_MIN && !m.plan.first.is_empty());
-            let kinds = |o: i32| m.plan.segments.iter().filter(|s| s.offset == o).count();
+            let kinds = |r: Read| m.plan.segments.iter().filter(|s| s.read == r).count();
             let mut th = start(n);
             th[5] = -0.0;
             let mut plan = vec![0.0; n];
@@ -1189,9 +1169,9 @@ mod tests {
                 let csr = node_velocity(&rhs, &tables.sin, &tables.cos, i);
                 assert_eq!(csr.to_bits(), v.to_bits(), "node {i}");
             }
-            assert!(m.plan.segments.len() > kinds(GATHER) + kinds(SKIP));
+            assert!(m.plan.segments.len() > kinds(Read::Gather) + kinds(Read::Skip));
             if n == 1500 {
-                assert!(kinds(GATHER) > 0 && kinds(SKIP) > 0);
+                assert!(kinds(Read::Gather) > 0 && kinds(Read::Skip) > 0);
             }
         }
     }
