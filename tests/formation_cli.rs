@@ -143,6 +143,23 @@ fn errors_exit_2_with_one_line() {
         vec!["formation", "--diamond", "2,3", "--dt", "nan"],
         vec!["formation", "--graph", "/nonexistent/graph.txt"],
         vec!["formation"],
+        // Too large for memory: errors, not allocation aborts (exit 134).
+        vec!["formation", "--diamond", "1000000000000", "--json"],
+        vec![
+            "formation",
+            "--diamond",
+            "2,3",
+            "--duration",
+            "1e9",
+            "--json",
+        ],
+        vec![
+            "formation",
+            "--diamond",
+            "2,3",
+            "--monte-carlo",
+            "1000000000",
+        ],
     ] {
         let (code, _, err) = shoal(&args);
         assert_eq!(code, 2, "{args:?}");

@@ -59,6 +59,8 @@ def graph_from_networkx(g: Any, nodes: Optional[Sequence[Any]] = None) -> _shoal
     """A graph from a networkx graph. A directed edge (u, v) means v listens to
     u (u in N_v, the thesis's edge (u, v)); an undirected edge goes both ways.
     Fish are numbered in the order of ``nodes`` (default: ``list(g.nodes)``)."""
+    if not (hasattr(g, "nodes") and hasattr(g, "edges")):
+        raise ParameterError(f"expected a networkx graph, got {type(g).__name__}")
     order = list(g.nodes) if nodes is None else list(nodes)
     index = {v: k for k, v in enumerate(order)}
     if len(index) != len(order) or set(index) != set(g.nodes):
@@ -163,6 +165,8 @@ def simulate(
 
 def lyapunov(formation: _shoal.FormationLayout, theta: Any) -> List[float]:
     """The Lyapunov functions V of section 4.2.2 (eq. 4.6), one per column."""
+    if not isinstance(formation, FormationLayout):
+        raise ParameterError(f"expected a FormationLayout, got {type(formation).__name__}")
     return _shoal.formation_lyapunov(formation.graph(), formation.column_of(), np.ascontiguousarray(theta, dtype=np.float64))
 
 

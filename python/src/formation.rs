@@ -18,7 +18,7 @@ use shoal_formation::dynamics::{
 };
 use shoal_formation::formation::{Formation, NeighbourRule, Position};
 use shoal_formation::graph::Graph;
-use shoal_formation::{FormationError, rng, spectrum};
+use shoal_formation::{FormationError, limits, rng, spectrum};
 
 use crate::errors;
 
@@ -331,8 +331,9 @@ fn formation_random_phases(
     seed: u64,
     n: usize,
     run: u64,
-) -> Bound<'_, PyArray1<f64>> {
-    PyArray1::from_vec(py, rng::initial_phases(seed, run, n))
+) -> PyResult<Bound<'_, PyArray1<f64>>> {
+    limits::check_vertices(n).map_err(err)?;
+    Ok(PyArray1::from_vec(py, rng::initial_phases(seed, run, n)))
 }
 
 /// max over neighbour pairs of |(theta_i - theta_j) mod 2 pi - pi| for each

@@ -141,6 +141,21 @@ def test_errors() -> None:
         f.neighbors("diagonal")
 
 
+def test_requests_too_large_for_memory_are_errors_not_aborts() -> None:
+    # Each of these used to abort the interpreter (allocation failure).
+    with pytest.raises(ParameterError, match="exceeds the limit"):
+        formation.random_phases(10**12, 1)
+    with pytest.raises(ParameterError, match="exceeds the limit"):
+        formation.diamond([10**12])
+    g = formation.diamond([2, 3]).graph()
+    with pytest.raises(ParameterError, match="recording interval"):
+        formation.simulate(g, t_end=1e9, sample_interval=0.01)
+    with pytest.raises(ParameterError, match="networkx"):
+        formation.graph_from_networkx(3.0)
+    with pytest.raises(ParameterError, match="FormationLayout"):
+        formation.lyapunov(g, np.zeros(5))
+
+
 @pytest.mark.parametrize(
     "script,png,args",
     [

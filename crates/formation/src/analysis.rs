@@ -112,12 +112,22 @@ pub fn staggered_order(graph: &Graph, theta: &[f64]) -> Result<f64> {
 /// sin(theta_i - theta_j) (theta_j' - omega)`: non-increasing for the
 /// first column, and for a later column once the columns ahead are at
 /// rest (see docs/formation.md).
+///
+/// Errors: non-finite phases, `groups` or `theta` not of length n, or a
+/// group label outside `0..n`.
 pub fn lyapunov(graph: &Graph, groups: &[usize], theta: &[f64]) -> Result<Vec<f64>> {
     check(graph, theta)?;
     if groups.len() != graph.len() {
         return Err(FormationError::SizeMismatch {
             expected: graph.len(),
             got: groups.len(),
+        });
+    }
+    // Group labels are 0-based and there are at most n groups.
+    if groups.iter().any(|&g| g >= graph.len()) {
+        return Err(FormationError::Parameter {
+            name: "groups",
+            reason: "group labels must be in 0..n",
         });
     }
     let ng = groups.iter().copied().max().map_or(0, |m| m + 1);
@@ -249,6 +259,13 @@ pub fn monte_carlo(
         return Err(FormationError::Parameter {
             name: "runs",
             reason: "must be >= 1",
+        });
+    }
+    if o.runs > crate::limits::MAX_RUNS {
+        return Err(FormationError::TooLarge {
+            what: "Monte Carlo runs",
+            n: o.runs,
+            limit: crate::limits::MAX_RUNS,
         });
     }
     positive("t_end", o.t_end)?;

@@ -22,6 +22,7 @@ use alloc::vec::Vec;
 
 use crate::dynamics::PhaseModel;
 use crate::error::{FormationError, Result, finite, positive};
+use crate::limits::check_recorded;
 use crate::math::{antiphase_error, wrap_2pi};
 use crate::onboard::FishPhase;
 
@@ -134,6 +135,16 @@ pub fn simulate_channel(
     let omega = law.omega();
     let graph = model.graph();
     // Ring of broadcasts still in flight or last delivered: slot k % ring.
+    check_recorded(
+        "broadcasts in flight (delay / sample_period x n)",
+        (d / m + 2) as f64,
+        n,
+    )?;
+    check_recorded(
+        "recorded errors (t_end / sample_period)",
+        (steps / m + 2) as f64,
+        1,
+    )?;
     let ring = (d / m + 2) as usize;
     let mut sent = vec![0.0; ring * n];
     let mut fish: Vec<FishPhase> = theta0.iter().map(|&t| FishPhase { theta: t }).collect();

@@ -141,8 +141,21 @@ pub fn simulate_coupled_cpgs(
         .map_err(cpg_err)?;
         fish.push(c);
     }
-    let steps = libm::round(t_end / dt).max(1.0) as u64;
-    let stride = libm::round(sample / dt).max(1.0) as u64;
+    let steps = libm::round(t_end / dt).max(1.0);
+    let stride = libm::round(sample / dt).max(1.0);
+    if steps > 1e12 {
+        return Err(FormationError::Parameter {
+            name: "t_end",
+            reason: "more than 1e12 steps",
+        });
+    }
+    // Per sample: a time, and 3 phases and 3 angles per fish.
+    crate::limits::check_recorded(
+        "recorded CPG samples (samples x 6 n; raise the recording interval)",
+        libm::floor(steps / stride) + 2.0,
+        6 * n + 1,
+    )?;
+    let (steps, stride) = (steps as u64, stride as u64);
     let mut run = CoupledRun {
         n,
         times: Vec::new(),

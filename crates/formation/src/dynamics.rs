@@ -26,6 +26,7 @@ use alloc::vec::Vec;
 
 use crate::error::{FormationError, Result, positive};
 use crate::graph::Graph;
+use crate::limits::check_recorded;
 use crate::math::{BLOCK, sincos_block};
 use crate::onboard::{PhaseLaw, velocity_from_sums};
 
@@ -1034,6 +1035,11 @@ pub fn simulate(model: &PhaseModel, theta0: &[f64], opts: &SimOptions) -> Result
                     reason: "more than 1e12 steps",
                 });
             }
+            check_recorded(
+                "recorded phases (samples x n; raise the recording interval)",
+                libm::floor(steps / stride) + 2.0,
+                n,
+            )?;
             let (steps, stride) = (steps as u64, stride as u64);
             traj.times.reserve((steps / stride + 2) as usize);
             let mut rk = Rk4::new(n, opts.parallelism);
@@ -1046,6 +1052,11 @@ pub fn simulate(model: &PhaseModel, theta0: &[f64], opts: &SimOptions) -> Result
             }
         }
         Integrator::DormandPrince(o) => {
+            check_recorded(
+                "recorded phases (samples x n; raise the recording interval)",
+                libm::ceil(opts.t_end / opts.sample_interval) + 1.0,
+                n,
+            )?;
             let mut dp = DormandPrince::new(n, o, opts.parallelism)?;
             let mut t = 0.0;
             let mut k = 1u64;

@@ -10,6 +10,10 @@ use alloc::vec::Vec;
 
 use crate::error::{FormationError, Result};
 use crate::graph::Graph;
+use crate::limits::check_vertices;
+
+/// The [`FormationError::OffLattice`] reason for a missing column.
+const EMPTY_COLUMN: &str = "columns must be 0, 1, ..., m-1 with no empty column";
 
 /// A lattice position: column (front = 0) and lateral half-steps (left < right).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -55,12 +59,14 @@ impl Formation {
                 "a column of a diamond has no fish",
             ));
         }
-        if lengths.windows(2).any(|w| (w[0] + w[1]) % 2 == 0) {
+        let n = lengths.iter().fold(0usize, |acc, &l| acc.saturating_add(l));
+        check_vertices(n)?;
+        if lengths.windows(2).any(|w| w[0] % 2 == w[1] % 2) {
             return Err(FormationError::OffLattice(
                 "consecutive centred columns must differ in length by an odd number (use explicit positions)",
             ));
         }
-        let mut positions = Vec::with_capacity(lengths.iter().sum());
+        let mut positions = Vec::with_capacity(n);
         for (c, &l) in lengths.iter().enumerate() {
             let l = l as i64;
             for k in 0..l {
@@ -81,6 +87,7 @@ impl Formation {
         if positions.is_empty() {
             return Err(FormationError::Empty);
         }
+        check_vertices(positions.len())?;
         let mut p: Vec<Position> = positions.to_vec();
         p.sort();
         for w in p.windows(2) {
@@ -100,13 +107,16 @@ impl Formation {
             ));
         }
         let last = p[p.len() - 1].column;
+        // Every column 0..=last holds a fish, so there are at most as many
+        // columns as fish (checked before allocating per column).
+        if last >= p.len() {
+            return Err(FormationError::OffLattice(EMPTY_COLUMN));
+        }
         let mut column_starts = Vec::with_capacity(last + 2);
         let mut idx = 0;
         for c in 0..=last {
             if idx >= p.len() || p[idx].column != c {
-                return Err(FormationError::OffLattice(
-                    "columns must be 0, 1, ..., m-1 with no empty column",
-                ));
+                return Err(FormationError::OffLattice(EMPTY_COLUMN));
             }
             column_starts.push(idx);
             while idx < p.len() && p[idx].column == c {

@@ -10,6 +10,7 @@ use alloc::vec;
 use alloc::vec::Vec;
 
 use crate::error::{FormationError, Result};
+use crate::limits::{MAX_EDGES, check_vertices};
 
 /// A directed neighbour graph G on vertices 0..n (CSR of the sets N_i).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -34,11 +35,15 @@ impl Graph {
         if n == 0 {
             return Err(FormationError::Empty);
         }
-        if n > u32::MAX as usize - 1 {
+        check_vertices(n)?;
+        let edges = lists
+            .iter()
+            .fold(0usize, |acc, l| acc.saturating_add(l.as_ref().len()));
+        if edges > MAX_EDGES {
             return Err(FormationError::TooLarge {
-                what: "graph vertices",
-                n,
-                limit: u32::MAX as usize - 1,
+                what: "graph edges",
+                n: edges,
+                limit: MAX_EDGES,
             });
         }
         let mut sorted: Vec<Vec<usize>> = Vec::with_capacity(n);
@@ -94,6 +99,7 @@ impl Graph {
         if n == 0 {
             return Err(FormationError::Empty);
         }
+        check_vertices(n)?;
         let mut lists = vec![Vec::new(); n];
         for &(i, j) in edges {
             if i >= n || j >= n {
@@ -110,6 +116,7 @@ impl Graph {
         if n == 0 {
             return Err(FormationError::Empty);
         }
+        check_vertices(n)?;
         if a.len() != n * n {
             return Err(FormationError::SizeMismatch {
                 expected: n * n,

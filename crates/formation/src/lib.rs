@@ -43,6 +43,8 @@ pub mod dynamics;
 pub mod formation;
 #[cfg(feature = "alloc")]
 pub mod graph;
+#[cfg(feature = "alloc")]
+pub mod limits;
 
 #[cfg(feature = "std")]
 pub mod cpg;

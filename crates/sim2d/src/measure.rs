@@ -86,6 +86,9 @@ pub fn measure(
     if !(duration.is_finite() && duration > 0.0) {
         return Err(SimError::param("duration", "must be finite and > 0"));
     }
+    if duration > crate::scenario::MAX_DURATION {
+        return Err(SimError::param("duration", "must be at most 36000 s"));
+    }
     if !(settle.is_finite() && (0.0..duration).contains(&settle)) {
         return Err(SimError::param("settle", "must be in [0, duration)"));
     }
@@ -160,6 +163,17 @@ pub fn measure(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn durations_beyond_the_scenario_limit_are_rejected_before_running() {
+        let run = |d: f64| {
+            let g = Box::new(crate::CpgGait::new().unwrap());
+            measure(&FishParams::default(), g, 1.0, 0.0, d, 0.0, 2e-3)
+        };
+        for d in [1e9, f64::INFINITY, f64::NAN, 0.0] {
+            assert!(matches!(run(d), Err(SimError::Parameter { .. })), "{d}");
+        }
+    }
 
     #[test]
     fn circle_fit_recovers_a_circle() {

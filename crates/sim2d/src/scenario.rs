@@ -9,6 +9,10 @@ use crate::formation_run::FormationScenario;
 use crate::params::{FishParams, non_negative, positive};
 use crate::world::{ObstacleParams, TankParams};
 
+/// Longest simulated run, s (ten hours): scenarios and measurements above
+/// it are rejected before they start.
+pub const MAX_DURATION: f64 = 36_000.0;
+
 /// The experiment a scenario runs (section 3.3, chapter 4, chapter 6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -276,7 +280,7 @@ impl Scenario {
             return Err(SimError::param("dt", "must be in [0.0001, 0.005] s"));
         }
         non_negative("duration", self.duration)?;
-        if self.duration > 36_000.0 {
+        if self.duration > MAX_DURATION {
             return Err(SimError::param("duration", "must be at most 36000 s"));
         }
         positive("log_period", self.log_period)?;
