@@ -63,3 +63,20 @@ fn a_closed_stdout_ends_quietly() {
     // the SIGPIPE status (141) from the panic hook in main.rs.
     assert!(matches!(out.status.code(), Some(0 | 141)), "{err}");
 }
+
+#[test]
+fn sizes_too_large_for_memory_are_one_line_errors_not_aborts() {
+    // Each of these aborted on allocation (exit 134) or panicked on a
+    // capacity overflow (exit 101) before the size limits.
+    for args in [
+        &["tune", "--particles", "1000000000000", "--quiet"][..],
+        &["tune", "--particles", "18446744073709551615", "--quiet"],
+        &["tune", "--iterations", "1000000000000", "--quiet"],
+        &["tune", "--particles", "0", "--quiet"],
+    ] {
+        let (code, _, err) = shoal(args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(err.contains("must be in 1..="), "{args:?}: {err}");
+    }
+}

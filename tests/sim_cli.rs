@@ -232,3 +232,30 @@ fn formation_prints_antiphase_summary() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("bits"));
 }
+
+#[test]
+fn an_option_the_target_does_not_read_is_an_error_naming_it() {
+    // These used to be accepted and ignored (`--freq nan` ran the obstacle
+    // scenario as if it were not there).
+    for (args, option) in [
+        (&["sim", "obstacle", "--freq", "nan"][..], "--freq"),
+        (&["sim", "obstacle", "--duration", "5"][..], "--duration"),
+        (&["sim", "swim", "--fish", "3"][..], "--fish"),
+        (&["sim", "turn", "--gamma", "1.5"][..], "--gamma"),
+        (&["sim", "formation", "--offset", "0.5"][..], "--offset"),
+        (&["sim", "default", "--seed", "3"][..], "--seed"),
+        (
+            &["sim", "scenarios/swim.toml", "--tasks", "3"][..],
+            "--tasks",
+        ),
+    ] {
+        let out = shoal(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.contains(option) && err.contains("does not apply"),
+            "{args:?}: {err}"
+        );
+    }
+}

@@ -99,6 +99,6 @@ pub fn run(cli: Cli) -> CliResult {
         Some(Command::Games(args)) => games::run(args),
         Some(Command::Link(args)) => link::run(args),
         Some(Command::Robot(args)) => robot::run(args),
-        None => sim::default_demo(),
+        None => sim::default_demo(false, false),
     }
 }

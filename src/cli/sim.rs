@@ -16,21 +16,21 @@ pub struct SimArgs {
     /// Frequency nu, Hz (swim, turn: default 2.5; formation: 1.0).
     #[arg(long)]
     pub freq: Option<f64>,
-    /// Offset X, rad (> 0 turns right) (swim, turn).
-    #[arg(long, default_value_t = 0.0)]
-    pub offset: f64,
-    /// Duration, s (swim, turn).
-    #[arg(long, default_value_t = 20.0)]
-    pub duration: f64,
-    /// Number of fish (obstacle).
-    #[arg(long, default_value_t = 5)]
-    pub fish: usize,
-    /// Obstacle 1, 2 or 3 (1.6, 2.0, 2.5 kg).
-    #[arg(long, default_value_t = 1)]
-    pub obstacle: u8,
-    /// Number of tasks (obstacle).
-    #[arg(long, default_value_t = 100)]
-    pub tasks: usize,
+    /// Offset X, rad (> 0 turns right) (swim, turn; default 0).
+    #[arg(long)]
+    pub offset: Option<f64>,
+    /// Duration, s (swim, turn, formation; default 20).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Number of fish (obstacle; default 5).
+    #[arg(long)]
+    pub fish: Option<usize>,
+    /// Obstacle 1, 2 or 3 (1.6, 2.0, 2.5 kg) (obstacle; default 1).
+    #[arg(long)]
+    pub obstacle: Option<u8>,
+    /// Number of tasks (obstacle; default 100).
+    #[arg(long)]
+    pub tasks: Option<usize>,
     /// Diamond column lengths, front first, e.g. `2,3,2` (formation).
     #[arg(long, value_delimiter = ',')]
     pub diamond: Option<Vec<usize>>,
@@ -111,6 +111,73 @@ fn check(name: &str, v: f64) -> CliResult<f64> {
     }
 }
 
+/// Default duration of `sim swim`, `turn` and `formation`, s.
+const DURATION: f64 = 20.0;
+
+/// The targets that read each option; an option given to any other target
+/// is an error rather than silently ignored. `file` stands for a scenario
+/// file (`.toml`), whose options live in the file except these overrides.
+fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
+    const SINGLE: &[&str] = &["swim", "turn"];
+    const MOVING: &[&str] = &["swim", "turn", "formation"];
+    const OBSTACLE: &[&str] = &["obstacle"];
+    const FORMATION: &[&str] = &["formation"];
+    const RUNS: &[&str] = &["swim", "turn", "obstacle", "formation", "file"];
+    const EVERY: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "default"];
+    [
+        (a.freq.is_some(), "freq", MOVING),
+        (a.offset.is_some(), "offset", SINGLE),
+        (a.duration.is_some(), "duration", MOVING),
+        (a.fish.is_some(), "fish", OBSTACLE),
+        (a.obstacle.is_some(), "obstacle", OBSTACLE),
+        (a.tasks.is_some(), "tasks", OBSTACLE),
+        (a.diamond.is_some(), "diamond", FORMATION),
+        (a.gamma.is_some(), "gamma", FORMATION),
+        (a.bits.is_some(), "bits", FORMATION),
+        (a.delay.is_some(), "delay", FORMATION),
+        (a.rate.is_some(), "rate", FORMATION),
+        (a.coupling_start.is_some(), "coupling-start", FORMATION),
+        (a.uncoupled, "uncoupled", FORMATION),
+        (a.tank_length.is_some(), "tank-length", FORMATION),
+        (a.seed.is_some(), "seed", RUNS),
+        (a.dt.is_some(), "dt", RUNS),
+        (a.json, "json", RUNS),
+        (a.mcap.is_some(), "mcap", RUNS),
+        (a.png.is_some(), "png", RUNS),
+        (a.realtime, "realtime", EVERY),
+        (a.quiet, "quiet", EVERY),
+    ]
+    .into_iter()
+    .filter(|(given, _, _)| *given)
+    .map(|(_, name, targets)| (name, targets))
+    .collect()
+}
+
+/// An option that the target does not read is a usage error naming it.
+fn check_applicable(a: &SimArgs) -> CliResult {
+    let target = match a.target.as_str() {
+        t if t.ends_with(".toml") => "file",
+        t @ ("swim" | "turn" | "obstacle" | "formation" | "default") => t,
+        // Unknown targets are reported by `scenario`.
+        _ => return Ok(()),
+    };
+    for (name, targets) in readers(a) {
+        if !targets.contains(&target) {
+            let hint = if target == "file" || target == "default" {
+                " (set it in the scenario file)"
+            } else {
+                ""
+            };
+            return Err(CliError::Usage(format!(
+                "--{name} does not apply to `sim {}`{hint}; it is read by: {}",
+                a.target,
+                targets.join(", ").replace("file", "a scenario file")
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Builds the scenario the arguments describe.
 pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
     let mut s = match a.target.as_str() {
@@ -123,15 +190,15 @@ pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
             Scenario::single(
                 kind,
                 check("freq", a.freq.unwrap_or(2.5))?,
-                check("offset", a.offset)?,
-                check("duration", a.duration)?,
+                check("offset", a.offset.unwrap_or(0.0))?,
+                check("duration", a.duration.unwrap_or(DURATION))?,
             )
         }
         "obstacle" => {
             let cfg = ObstacleScenario {
-                number: a.obstacle,
-                fish: a.fish,
-                tasks: a.tasks,
+                number: a.obstacle.unwrap_or(1),
+                fish: a.fish.unwrap_or(5),
+                tasks: a.tasks.unwrap_or(100),
                 ..ObstacleScenario::default()
             };
             let mut s = Scenario::obstacle(cfg, 1);
@@ -154,7 +221,8 @@ pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
                 coupling: !a.uncoupled,
                 ..d
             };
-            let mut s = Scenario::formation(fs, check("duration", a.duration)?, 1);
+            let mut s =
+                Scenario::formation(fs, check("duration", a.duration.unwrap_or(DURATION))?, 1);
             if let (Some(l), Some(t)) = (a.tank_length, s.tank.as_mut()) {
                 t.length = check("tank-length", l)?;
             }
@@ -271,8 +339,9 @@ fn print_summary(out: &RunOutput, json: bool) -> CliResult {
 
 /// `shoal sim ...`.
 pub fn run(a: SimArgs) -> CliResult {
+    check_applicable(&a)?;
     if a.target == "default" {
-        return default_demo();
+        return default_demo(a.realtime, a.quiet);
     }
     let s = scenario(&a)?;
     let out = execute(&s, a.realtime, a.quiet || a.json)?;
@@ -292,8 +361,9 @@ pub fn run(a: SimArgs) -> CliResult {
 /// whole stack (CPGs, servos, hydrodynamics, camera, game model).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
 
-/// Runs the default scenario and says where the MCAP and PNG went.
-pub fn default_demo() -> CliResult {
+/// Runs the default scenario and says where the MCAP and PNG went
+/// (`realtime` paces it to the wall clock, `quiet` hides the progress bar).
+pub fn default_demo(realtime: bool, quiet: bool) -> CliResult {
     let mut s =
         Scenario::from_toml_str(DEFAULT_SCENARIO, "scenarios/default.toml").map_err(core)?;
     let dir = std::path::Path::new("target").join("shoal-sim");
@@ -303,7 +373,7 @@ pub fn default_demo() -> CliResult {
     s.output.mcap = Some(mcap.clone());
     s.output.png = Some(png.clone());
     println!("shoal: simulating the default scenario (scenarios/default.toml): 5 fish, obstacle 1");
-    let out = execute(&s, false, false)?;
+    let out = execute(&s, realtime, quiet)?;
     print_summary(&out, false)?;
     println!("MCAP log (open in Foxglove): {mcap}");
     println!("PNG render: {png}");

@@ -83,6 +83,9 @@ pub fn run(a: TuneArgs) -> CliResult {
             "--servo-tracking must be 0 or in (0, 1)".into(),
         ));
     }
+    settings
+        .validate()
+        .map_err(|e| CliError::Usage(e.to_string()))?;
     let (lo, hi) = search_amplitude_bounds(&FishParams::default(), &settings)
         .map_err(|e| CliError::Core(e.to_string()))?;
     let bar = Mutex::new(if a.quiet {

@@ -36,6 +36,15 @@ pub enum Goal {
     Minimize,
 }
 
+/// Largest swarm [`Apso::validate`] accepts (the thesis uses 10).
+pub const MAX_PARTICLES: usize = 1 << 20;
+/// Largest iteration count M [`Apso::validate`] accepts (the thesis uses 12).
+pub const MAX_ITERATIONS: usize = 1 << 20;
+/// Largest number of measurements per fitness (the thesis uses 5).
+pub const MAX_REPEATS: usize = 1 << 20;
+/// Largest number of search dimensions (the gait has 5).
+pub const MAX_DIMENSIONS: usize = 1 << 16;
+
 /// The settings of one APSO run (defaults: the thesis's values).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Apso {
@@ -169,6 +178,18 @@ impl Apso {
         }
         if self.particles == 0 || self.iterations == 0 || self.repeats == 0 {
             return bad("particles, iterations and repeats must be at least 1".into());
+        }
+        // The swarm and the history are allocated up front; sizes beyond
+        // these limits would abort on allocation instead of failing here.
+        for (name, v, max) in [
+            ("particles", self.particles, MAX_PARTICLES),
+            ("iterations", self.iterations, MAX_ITERATIONS),
+            ("repeats", self.repeats, MAX_REPEATS),
+            ("dimensions", self.bounds.len(), MAX_DIMENSIONS),
+        ] {
+            if v > max {
+                return bad(format!("{name} = {v} exceeds the limit of {max}"));
+            }
         }
         for (name, v) in [
             ("c1", self.c1),

@@ -135,4 +135,18 @@ fn errors_propagate() {
     bad.particles = 0;
     assert!(bad.run(|_| Ok::<_, ()>(0.0)).is_err());
     assert!(Apso::new(vec![]).validate().is_err());
+    // Sizes that would abort on allocation are settings errors instead,
+    // reported before the fitness is ever called.
+    for (particles, iterations) in [(usize::MAX, 12), (1 << 40, 12), (10, usize::MAX)] {
+        let mut big = Apso::new(vec![(0.0, 1.0)]);
+        big.particles = particles;
+        big.iterations = iterations;
+        let r = big.run(|_| -> Result<f64, ()> { unreachable!("fitness called") });
+        match r {
+            Err(ApsoError::Settings(e)) => {
+                assert!(e.to_string().contains("exceeds the limit"), "{e}")
+            }
+            other => panic!("{other:?}"),
+        }
+    }
 }

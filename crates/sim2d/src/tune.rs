@@ -4,7 +4,7 @@
 //! speed table the transition layer loads.
 
 use rayon::prelude::*;
-use shoal_cpg::apso::Apso;
+use shoal_cpg::apso::{Apso, MAX_ITERATIONS, MAX_PARTICLES};
 use shoal_cpg::{Provenance, SpeedRow, SpeedTable};
 
 use crate::cpg_gait::CpgGait;
@@ -59,6 +59,37 @@ impl Default for TuneSettings {
             servo_tracking: 0.85,
             bias_bounds: (-2.5, 0.0),
         }
+    }
+}
+
+impl TuneSettings {
+    /// Checks the frequencies (0.5 ..= 3.0 Hz, at least one) and the swarm
+    /// size and iteration count (1 ..= the limits of `shoal_cpg::apso`),
+    /// before any simulation runs.
+    pub fn validate(&self) -> Result<(), SimError> {
+        if self.freqs.is_empty() {
+            return Err(SimError::param("freqs", "at least one frequency"));
+        }
+        for &f in &self.freqs {
+            if !(0.5..=3.0).contains(&f) {
+                return Err(SimError::param(
+                    "freqs",
+                    format!("{f} Hz is outside [0.5, 3.0]"),
+                ));
+            }
+        }
+        for (name, v, max) in [
+            ("particles", self.particles, MAX_PARTICLES),
+            ("iterations", self.iterations, MAX_ITERATIONS),
+        ] {
+            if v == 0 || v > max {
+                return Err(SimError::param(
+                    name,
+                    format!("must be in 1..={max}, got {v}"),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -195,17 +226,7 @@ pub fn tune(
     s: &TuneSettings,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<TunedRow>, SimError> {
-    if s.freqs.is_empty() {
-        return Err(SimError::param("freqs", "at least one frequency"));
-    }
-    for &f in &s.freqs {
-        if !(0.5..=3.0).contains(&f) {
-            return Err(SimError::param(
-                "freqs",
-                format!("{f} Hz is outside [0.5, 3.0]"),
-            ));
-        }
-    }
+    s.validate()?;
     let (alo, ahi) = search_amplitude_bounds(params, s)?;
     let (blo, bhi) = s.bias_bounds;
     let rows: Result<Vec<TunedRow>, SimError> = s
