@@ -67,6 +67,9 @@ def test_errors() -> None:
         sim.run(sim.swim(freq=9.0))
     with pytest.raises(ParameterError):
         sim.measure(1.0, 0.0, duration=-1.0)
+    # Rejected before running (it used to simulate for 1e9 s).
+    with pytest.raises(ParameterError, match="at most 36000"):
+        sim.measure(1.0, 0.0, duration=1e9)
 
 
 def test_default_scenario_parses() -> None:
