@@ -160,6 +160,32 @@ fn errors_exit_2_with_one_line() {
             "--monte-carlo",
             "1000000000",
         ],
+        // Options the mode does not read (they used to be ignored).
+        vec![
+            "formation",
+            "--diamond",
+            "2,3",
+            "--neighbors",
+            "--duration",
+            "nan",
+        ],
+        vec![
+            "formation",
+            "--diamond",
+            "2,3",
+            "--spectrum",
+            "--csv-phases",
+            "x.csv",
+        ],
+        vec![
+            "formation",
+            "--diamond",
+            "2,3",
+            "--monte-carlo",
+            "3",
+            "--adaptive",
+            "1e-6",
+        ],
     ] {
         let (code, _, err) = shoal(&args);
         assert_eq!(code, 2, "{args:?}");

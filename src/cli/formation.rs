@@ -33,10 +33,10 @@ pub struct FormationArgs {
     #[arg(long)]
     pub graph: Option<PathBuf>,
     /// Print the neighbour lists N_i (1-based, label order) and exit.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["spectrum", "duration", "dt", "omega", "gamma", "seed", "tol", "sample", "adaptive", "parallel", "monte_carlo", "csv_phases", "csv_diffs"])]
     pub neighbors: bool,
     /// Print the Laplacian spectrum and exit.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["duration", "dt", "omega", "gamma", "seed", "tol", "sample", "adaptive", "parallel", "monte_carlo", "csv_phases", "csv_diffs"])]
     pub spectrum: bool,
     /// Simulated time in seconds.
     #[arg(long, default_value_t = 200.0)]
@@ -65,8 +65,9 @@ pub struct FormationArgs {
     /// Use all cores (identical results).
     #[arg(long)]
     pub parallel: bool,
-    /// Monte Carlo over this many random initial conditions (Theorem 4.2.5).
-    #[arg(long)]
+    /// Monte Carlo over this many random initial conditions (Theorem 4.2.5;
+    /// RK4, no CSV).
+    #[arg(long, conflicts_with_all = ["sample", "adaptive", "csv_phases", "csv_diffs"])]
     pub monte_carlo: Option<usize>,
     /// Write the phases (time, theta_1..theta_n) as CSV.
     #[arg(long)]
