@@ -275,3 +275,17 @@ fn schedule_file_through_the_transition_layer() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn demo_prints_the_fig35_sequence_and_takes_no_other_option() {
+    let out = shoal(&["cpg", "--demo"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("Fig. 3.5 sequence"), "{text}");
+    assert!(text.contains("continuity"), "{text}");
+    // Other options used to be ignored with --demo; now they are errors.
+    let out = shoal(&["cpg", "--demo", "--freq", "nan"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--demo") && err.contains("--freq"), "{err}");
+}

@@ -49,8 +49,8 @@ offsets or direction, clamp; an entry applies from the first sample time >= t (d
 Example: shoal cpg --model linear --freq 1.0 --amplitudes 0.5,0.5,0.5 --biases=-0.7,-1.6 --offsets 0,0,0 --duration 5 --dt 0.001")]
 pub struct CpgArgs {
     /// Print the Fig. 3.5 behaviour-sequence demo (transition layer -> linear
-    /// CPG) instead of CSV; every other option is ignored.
-    #[arg(long)]
+    /// CPG) instead of CSV; it takes no other option.
+    #[arg(long, conflicts_with_all = ["model", "method", "freq", "amplitudes", "biases", "offsets", "direction", "clamp", "schedule", "speed_table", "duration", "dt", "alpha", "beta", "mu", "a_r", "a_x", "coupling", "output"])]
     pub demo: bool,
     /// CPG model.
     #[arg(long, value_enum, default_value = "linear")]
