@@ -185,6 +185,19 @@ fn bad_input_exits_2_with_one_line() {
         ],
         vec!["games", "stage-matrix", "--k", "0.3", "--b", "0.5"],
         vec!["games", "equilibria", "--matrix", "1,2;3"],
+        // Stage-game options do not apply to a general matrix (they used
+        // to be ignored).
+        vec!["games", "equilibria", "--matrix", "0,1;1,0", "--k", "nan"],
+        vec![
+            "games",
+            "replicator",
+            "--matrix",
+            "0,1;1,0",
+            "--strategies",
+            "ALLC,TFT",
+            "--x0",
+            "0.5,0.5",
+        ],
         vec![
             "games",
             "fermi",

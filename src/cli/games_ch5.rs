@@ -125,8 +125,9 @@ pub struct EquilibriaArgs {
     #[arg(long, default_value_t = 0.45)]
     pub k: f64,
     /// A general square payoff matrix instead of the stage game: rows
-    /// separated by `;`, entries by `,` (e.g. `0,-1,1;1,0,-1;-1,1,0`).
-    #[arg(long)]
+    /// separated by `;`, entries by `,` (e.g. `0,-1,1;1,0,-1;-1,1,0`);
+    /// excludes the stage-game options.
+    #[arg(long, conflicts_with_all = ["b", "c", "m", "strategies", "k"])]
     pub matrix: Option<String>,
     /// Print JSON instead of a text table.
     #[arg(long)]
@@ -280,8 +281,9 @@ pub struct ReplicatorArgs {
     /// Cooperation coefficient k > 0.
     #[arg(long, default_value_t = 0.45)]
     pub k: f64,
-    /// A general square payoff matrix instead (`a,b;c,d`).
-    #[arg(long)]
+    /// A general square payoff matrix instead (`a,b;c,d`); excludes the
+    /// stage-game options.
+    #[arg(long, conflicts_with_all = ["b", "c", "m", "strategies", "k"])]
     pub matrix: Option<String>,
     /// Initial state (a point of the simplex), comma separated.
     #[arg(long)]
