@@ -180,6 +180,11 @@ fn bad_input_exits_with_one_line() {
         &["cpg", "--schedule", "/nonexistent.toml"],
         "/nonexistent.toml",
     );
+    // The schedule sets the commands: --freq beside it used to be ignored.
+    assert_one_line_error(
+        &["cpg", "--schedule", "/nonexistent.toml", "--freq", "2"],
+        "--freq",
+    );
 }
 
 #[test]

@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _shoal
+from .errors import ParameterError
 
 FloatArray = npt.NDArray[np.float64]
 PathLike = Union[str, "os.PathLike[str]"]
@@ -214,7 +215,7 @@ ScheduleEntry = Mapping[str, Any]
 
 def simulate(
     model: str = "linear",
-    freq: float = 1.0,
+    freq: Optional[float] = None,
     amplitudes: Optional[Sequence[float]] = None,
     biases: Optional[Sequence[float]] = None,
     offsets: Optional[Sequence[float]] = None,
@@ -241,12 +242,30 @@ def simulate(
     amplitudes/biases come from the speed table and missing offsets from
     ``direction`` X (X_1 = X_2 = X, X_3 = 0). ``schedule`` is a TOML file (see
     docs/cpg.md) or a list of dicts with keys t, freq and optionally
-    amplitudes, biases, offsets, direction, clamp.
+    amplitudes, biases, offsets, direction, clamp; it excludes the
+    single-command arguments (``freq``, default 1.0 Hz, ``amplitudes``,
+    ``biases``, ``offsets``, ``direction``, ``clamp``).
     """
+    if schedule is not None:
+        given = [
+            name
+            for name, value in (
+                ("freq", freq),
+                ("amplitudes", amplitudes),
+                ("biases", biases),
+                ("offsets", offsets),
+                ("direction", direction),
+            )
+            if value is not None
+        ] + (["clamp"] if clamp else [])
+        if given:
+            raise ParameterError(
+                f"{', '.join(given)} cannot be combined with schedule (the schedule's entries set the commands)"
+            )
     if schedule is None:
         entry: Dict[str, Any] = _opts(
             t=0.0,
-            freq=freq,
+            freq=1.0 if freq is None else freq,
             amplitudes=None if amplitudes is None else list(amplitudes),
             biases=None if biases is None else list(biases),
             offsets=None if offsets is None else list(offsets),

@@ -111,6 +111,10 @@ def test_nan_and_bad_input_raise_value_error() -> None:
         cpg.simulate(freq=3.5, duration=0.1)
     with pytest.raises(ParseError):
         cpg.simulate(schedule=[dict(t=0.0, freq=1.0, colour=3)], duration=0.1)
+    # A schedule sets the commands; single-command arguments beside it used
+    # to be ignored.
+    with pytest.raises(ParameterError, match="freq, direction cannot be combined with schedule"):
+        cpg.simulate(freq=2.0, direction=0.3, schedule=[dict(t=0.0, freq=1.0)], duration=0.1)
     with pytest.raises(ShoalError):
         cpg.LinearCpg(1.0, [0.5] * 3, [-0.7, -1.6]).step(float("inf"))
 

@@ -77,7 +77,7 @@ pub struct CpgArgs {
     #[arg(long)]
     pub clamp: bool,
     /// Command schedule (TOML, `[[command]]` entries with t, freq, ...; see docs/cpg.md); replaces the single command.
-    #[arg(long, conflicts_with_all = ["amplitudes", "biases", "offsets", "direction"])]
+    #[arg(long, conflicts_with_all = ["freq", "amplitudes", "biases", "offsets", "direction", "clamp"])]
     pub schedule: Option<PathBuf>,
     /// Speed table of the transition layer (TOML or JSON); default: the shipped table.
     #[arg(long)]
