@@ -117,9 +117,15 @@ impl Graph {
             return Err(FormationError::Empty);
         }
         check_vertices(n)?;
-        if a.len() != n * n {
+        // n^2 fits a 64-bit usize below MAX_VERTICES, not a 32-bit one.
+        let entries = n.checked_mul(n).ok_or(FormationError::TooLarge {
+            what: "adjacency matrix entries",
+            n: usize::MAX,
+            limit: usize::MAX,
+        })?;
+        if a.len() != entries {
             return Err(FormationError::SizeMismatch {
-                expected: n * n,
+                expected: entries,
                 got: a.len(),
             });
         }
