@@ -468,6 +468,65 @@ fn parallel_rk4_and_dopri_are_bit_identical_to_serial() {
 }
 
 #[test]
+fn parallel_results_do_not_depend_on_the_thread_count() {
+    // The rayon paths split work into fixed chunks, so 1, 3 or 4 worker
+    // threads give the serial bits; the Monte Carlo collects runs in order.
+    let f = big_diamond(132, 500);
+    let model = PhaseModel::new(f.graph(), 4.69, 1.0).unwrap();
+    let th0 = rng::initial_phases(6, 0, f.len());
+    let rk4 = |par| {
+        let mut th = th0.clone();
+        let mut rk = Rk4::new(f.len(), par);
+        for _ in 0..5 {
+            rk.step(&model, &mut th, 0.01).unwrap();
+        }
+        th
+    };
+    let dopri = |par| {
+        let o = SimOptions {
+            t_end: 0.2,
+            sample_interval: 0.1,
+            integrator: Integrator::DormandPrince(DopriOptions::default()),
+            parallelism: par,
+        };
+        simulate(&model, &th0, &o).unwrap()
+    };
+    let small = PhaseModel::new(fig43().graph(), 0.0, 1.0).unwrap();
+    let mc = |parallel| {
+        let o = MonteCarloOptions {
+            runs: 12,
+            seed: 3,
+            t_end: 30.0,
+            dt: 0.01,
+            tol: 1e-3,
+            parallel,
+        };
+        analysis::monte_carlo(&small, &o).unwrap()
+    };
+    let (rk_serial, dp_serial, mc_serial) = (
+        rk4(Parallelism::Serial),
+        dopri(Parallelism::Serial),
+        mc(false),
+    );
+    for threads in [1, 3, 4] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let (rk, dp, m) =
+            pool.install(|| (rk4(Parallelism::Rayon), dopri(Parallelism::Rayon), mc(true)));
+        assert!(
+            rk.iter()
+                .zip(&rk_serial)
+                .all(|(a, b)| a.to_bits() == b.to_bits()),
+            "RK4, {threads} threads"
+        );
+        assert_eq!(dp, dp_serial, "Dormand-Prince, {threads} threads");
+        assert_eq!(m, mc_serial, "Monte Carlo, {threads} threads");
+    }
+}
+
+#[test]
 fn rk4_agrees_with_dopri_on_fig44() {
     let f = fig43();
     let model = PhaseModel::new(f.graph(), 4.69, 1.0).unwrap();
