@@ -41,12 +41,23 @@ fn parse_failure(err: clap::Error) -> ExitCode {
         }
         _ => {
             let rendered = err.render().to_string();
-            let first = rendered
-                .lines()
+            let mut lines = rendered.lines();
+            let first = lines
+                .by_ref()
                 .map(str::trim)
                 .find(|l| !l.is_empty())
                 .unwrap_or("invalid command line");
-            let first = first.strip_prefix("error: ").unwrap_or(first);
+            let mut first = first.strip_prefix("error: ").unwrap_or(first).to_string();
+            // A first line ending in ':' introduces an indented list (the
+            // missing required arguments, the conflicting members of a
+            // group): it goes on the same line.
+            if first.ends_with(':') {
+                let items: Vec<&str> = lines
+                    .take_while(|l| l.starts_with(' ') && !l.trim().is_empty())
+                    .map(str::trim)
+                    .collect();
+                first = format!("{first} {}", items.join(", "));
+            }
             let hint = rendered
                 .lines()
                 .map(str::trim)

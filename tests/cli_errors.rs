@@ -80,3 +80,19 @@ fn sizes_too_large_for_memory_are_one_line_errors_not_aborts() {
         assert!(err.contains("must be in 1..="), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn a_list_in_clap_s_message_stays_on_the_one_line() {
+    // clap puts missing required arguments and the members of a
+    // conflicting group on indented lines after a line ending in ':'.
+    let (code, _, err) = shoal(&["games", "replicator"]);
+    assert_eq!(code, Some(2));
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("not provided: --x0"), "{err}");
+    let (code, _, err) = shoal(&["formation", "--diamond", "2,3", "--spectrum", "--seed", "3"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("--spectrum") && err.contains("--seed"),
+        "{err}"
+    );
+}

@@ -23,6 +23,14 @@ use super::{CliError, CliResult};
 
 /// Arguments of `shoal formation`.
 #[derive(Debug, clap::Args)]
+#[command(group(
+    // The options of a simulation run, which --neighbors and --spectrum
+    // (print and exit) do not read.
+    clap::ArgGroup::new("simulation").multiple(true).args([
+        "duration", "dt", "omega", "gamma", "seed", "tol", "sample", "adaptive", "parallel",
+        "monte_carlo", "csv_phases", "csv_diffs",
+    ])
+))]
 pub struct FormationArgs {
     /// Diamond formation: column lengths front to back, e.g. 2,3,4,3,2 (Fig. 4.3).
     #[arg(long, value_delimiter = ',', conflicts_with = "graph")]
@@ -33,10 +41,10 @@ pub struct FormationArgs {
     #[arg(long)]
     pub graph: Option<PathBuf>,
     /// Print the neighbour lists N_i (1-based, label order) and exit.
-    #[arg(long, conflicts_with_all = ["spectrum", "duration", "dt", "omega", "gamma", "seed", "tol", "sample", "adaptive", "parallel", "monte_carlo", "csv_phases", "csv_diffs"])]
+    #[arg(long, conflicts_with_all = ["spectrum", "simulation"])]
     pub neighbors: bool,
     /// Print the Laplacian spectrum and exit.
-    #[arg(long, conflicts_with_all = ["duration", "dt", "omega", "gamma", "seed", "tol", "sample", "adaptive", "parallel", "monte_carlo", "csv_phases", "csv_diffs"])]
+    #[arg(long, conflicts_with = "simulation")]
     pub spectrum: bool,
     /// Simulated time in seconds.
     #[arg(long, default_value_t = 200.0)]

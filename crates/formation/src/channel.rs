@@ -22,7 +22,7 @@ use alloc::vec::Vec;
 
 use crate::dynamics::PhaseModel;
 use crate::error::{FormationError, Result, finite, positive};
-use crate::limits::check_recorded;
+use crate::limits::{MAX_STEPS, check_recorded};
 use crate::math::{antiphase_error, wrap_2pi};
 use crate::onboard::FishPhase;
 
@@ -89,7 +89,7 @@ pub struct ChannelRun {
 
 fn steps_of(name: &'static str, x: f64, dt: f64, min: u64) -> Result<u64> {
     let k = libm::round(x / dt);
-    if k.is_nan() || k < min as f64 || (k * dt - x).abs() > 1e-9 * dt.max(x) || k > 1e12 {
+    if k.is_nan() || k < min as f64 || (k * dt - x).abs() > 1e-9 * dt.max(x) || k > MAX_STEPS {
         return Err(FormationError::Parameter {
             name,
             reason: "must be a whole number of integration steps (sample_period >= 1 step)",

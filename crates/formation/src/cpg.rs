@@ -143,12 +143,7 @@ pub fn simulate_coupled_cpgs(
     }
     let steps = libm::round(t_end / dt).max(1.0);
     let stride = libm::round(sample / dt).max(1.0);
-    if steps > 1e12 {
-        return Err(FormationError::Parameter {
-            name: "t_end",
-            reason: "more than 1e12 steps",
-        });
-    }
+    crate::limits::check_steps("t_end", steps)?;
     // Per sample: a time, and 3 phases and 3 angles per fish.
     crate::limits::check_recorded(
         "recorded CPG samples (samples x 6 n; raise the recording interval)",

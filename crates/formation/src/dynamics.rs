@@ -26,7 +26,7 @@ use alloc::vec::Vec;
 
 use crate::error::{FormationError, Result, positive};
 use crate::graph::Graph;
-use crate::limits::check_recorded;
+use crate::limits::{check_recorded, check_steps};
 use crate::math::{BLOCK, sincos_block};
 use crate::onboard::{PhaseLaw, velocity_from_sums};
 
@@ -1029,12 +1029,7 @@ pub fn simulate(model: &PhaseModel, theta0: &[f64], opts: &SimOptions) -> Result
             positive("dt", dt)?;
             let steps = libm::round(opts.t_end / dt).max(1.0);
             let stride = libm::round(opts.sample_interval / dt).max(1.0);
-            if steps > 1e12 {
-                return Err(FormationError::Parameter {
-                    name: "t_end",
-                    reason: "more than 1e12 steps",
-                });
-            }
+            check_steps("t_end", steps)?;
             check_recorded(
                 "recorded phases (samples x n; raise the recording interval)",
                 libm::floor(steps / stride) + 2.0,

@@ -23,6 +23,21 @@ pub const MAX_RECORDED: usize = 1 << 28;
 /// Largest number of Monte Carlo runs in one call.
 pub const MAX_RUNS: usize = 1 << 24;
 
+/// Largest number of integration steps of one run.
+pub const MAX_STEPS: f64 = 1e12;
+
+/// `steps` integration steps for the run length `name`, or a
+/// [`FormationError::Parameter`] above [`MAX_STEPS`].
+pub(crate) fn check_steps(name: &'static str, steps: f64) -> Result<()> {
+    if steps > MAX_STEPS {
+        return Err(FormationError::Parameter {
+            name,
+            reason: "more than 1e12 steps",
+        });
+    }
+    Ok(())
+}
+
 /// `n` vertices, or [`FormationError::TooLarge`] above [`MAX_VERTICES`].
 pub fn check_vertices(n: usize) -> Result<()> {
     if n > MAX_VERTICES {

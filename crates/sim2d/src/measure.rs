@@ -86,8 +86,12 @@ pub fn measure(
     if !(duration.is_finite() && duration > 0.0) {
         return Err(SimError::param("duration", "must be finite and > 0"));
     }
-    if duration > crate::scenario::MAX_DURATION {
-        return Err(SimError::param("duration", "must be at most 36000 s"));
+    let max = crate::scenario::MAX_DURATION;
+    if duration > max {
+        return Err(SimError::param(
+            "duration",
+            format!("must be at most {max} s"),
+        ));
     }
     if !(settle.is_finite() && (0.0..duration).contains(&settle)) {
         return Err(SimError::param("settle", "must be in [0, duration)"));

@@ -281,7 +281,10 @@ impl Scenario {
         }
         non_negative("duration", self.duration)?;
         if self.duration > MAX_DURATION {
-            return Err(SimError::param("duration", "must be at most 36000 s"));
+            return Err(SimError::param(
+                "duration",
+                format!("must be at most {MAX_DURATION} s"),
+            ));
         }
         positive("log_period", self.log_period)?;
         if let Some(p) = &self.speed_table
