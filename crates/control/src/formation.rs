@@ -2,7 +2,8 @@
 //! on its own lane, at the common frequency; the host only steers. The
 //! antiphase coupling of the body waves (eq. 4.9) runs on board
 //! (shoal-fish's `set_coupling` with the neighbours' PHASE frames); this
-//! controller is the host part of `shoal_sim2d::formation_run`.
+//! controller is the host of the simulator's formation runs too
+//! (`shoal_sim2d::formation_run`).
 //!
 //! * **Lanes.** `shoal_formation::Formation::diamond(&diamond)` gives the
 //!   lattice (column c, front = 0; lateral l in half-steps, left = smaller

@@ -1,5 +1,6 @@
 //! The obstacle-removal task of chapter 6 (sections 6.1-6.3), the host part
-//! of `shoal_sim2d::run`'s obstacle loop on camera observations only.
+//! on camera observations only (the simulator's obstacle runs,
+//! `shoal_sim2d::run`, drive it too, resetting the tank between tasks).
 //!
 //! # One task
 //!

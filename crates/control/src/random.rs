@@ -1,5 +1,5 @@
-//! The project's random streams (a copy of `shoal_sim2d::camera`'s, so that
-//! a controller draws the same numbers as the simulator's run loops): every
+//! The project's random streams (shoal-sim2d's camera and run loops use
+//! these, so a controller draws the same numbers as the simulator): every
 //! stream is Xoshiro256++ seeded by SplitMix64 from (master seed, point,
 //! run); the obstacle task k of a run with seed s uses (s, k, 1).
 

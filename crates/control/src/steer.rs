@@ -2,15 +2,14 @@
 //! average of camera poses.
 //!
 //! * **Steering** (section 3.1.4: X > 0 turns right): X = clamp(-gain *
-//!   wrap(bearing - heading), -max_offset, max_offset), the host-side
-//!   controller of the simulator (`shoal_sim2d::camera::steer_to`), ported
-//!   operation for operation so that both give the same bits.
+//!   wrap(bearing - heading), -max_offset, max_offset), operation for
+//!   operation the formula the simulator's run loops used before they ran
+//!   these controllers (so the simulated figures kept their bits).
 //! * **Beat average** ([`PoseAverager`]): the head yaws at the beat
 //!   frequency (the travelling wave of chapter 3 swings the head), so
 //!   steering on the raw heading modulates X at that frequency. The
-//!   formation host of `shoal_sim2d::formation_run` averages the poses
-//!   over the frames of one beat period (positions arithmetically,
-//!   headings as a circular mean); this is that average as a small struct.
+//!   formation controller averages the poses over the frames of one beat
+//!   period (positions arithmetically, headings as a circular mean).
 
 use std::collections::VecDeque;
 use std::f64::consts::{PI, TAU};
@@ -62,7 +61,7 @@ pub fn heading_offset(heading: f64, want: f64, gain: f64, max_offset: f64) -> f6
     clamp_offset(-gain * err, max_offset)
 }
 
-/// Steering to a point (`shoal_sim2d::camera::steer_to`, section 3.1.4):
+/// Steering to a point (section 3.1.4):
 /// the offset X that heads the fish at `pose` for `target`,
 /// X = clamp(-gain * wrap(bearing - heading), ±max_offset). Non-finite
 /// inputs give 0 (straight).
@@ -84,7 +83,7 @@ pub fn is_lost(last_seen_us: Option<u64>, now_us: u64) -> bool {
 
 /// The mean of the last `window` poses of one fish: x and y
 /// arithmetically, the heading as the circular mean atan2(sum sin, sum
-/// cos) (`shoal_sim2d::formation_run`'s beat average, section 4.3).
+/// cos) (the formation's beat average, section 4.3).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoseAverager {
     window: usize,
@@ -208,7 +207,7 @@ mod tests {
 
     #[test]
     fn same_bits_as_the_simulator_formula() {
-        // The formula of shoal_sim2d::camera::steer_to, inline.
+        // The simulator's former formula, inline.
         let sim = |x: f64, y: f64, h: f64, t: [f64; 2], g: f64, m: f64| {
             let want = (t[1] - y).atan2(t[0] - x);
             let mut err = want - h;

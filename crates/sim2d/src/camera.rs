@@ -1,9 +1,7 @@
 //! The overhead camera of section 2.2: poses (x, y, heading, speed) every
 //! 40 ms with configurable noise; the only state host-side controllers see.
 
-use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rand_xoshiro::rand_core::SeedableRng;
 use serde::{Deserialize, Serialize};
 
 use crate::error::SimError;
@@ -65,27 +63,10 @@ pub struct Observation {
     pub speed: f64,
 }
 
-/// SplitMix64 step (the seeding function of the project's random streams).
-pub fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// The random stream for (master seed, point, run).
-pub fn stream(seed: u64, point: u64, run: u64) -> Xoshiro256PlusPlus {
-    let s = splitmix64(seed ^ splitmix64(point ^ splitmix64(run.wrapping_add(0x5EED))));
-    Xoshiro256PlusPlus::seed_from_u64(s)
-}
-
-/// A standard normal draw (Box-Muller).
-pub fn normal(rng: &mut Xoshiro256PlusPlus) -> f64 {
-    let u1: f64 = rng.random::<f64>();
-    let u2: f64 = rng.random::<f64>();
-    let r = (-2.0 * (1.0 - u1).ln()).sqrt();
-    r * (std::f64::consts::TAU * u2).cos()
-}
+// The random streams are shoal-control's (`shoal_control::random`), so
+// that a host controller in the tank draws the same numbers as the
+// simulator's seeding.
+pub use shoal_control::random::{normal, splitmix64, stream};
 
 /// The camera: keeps a short history per fish for the speed estimate.
 pub struct Camera {
@@ -164,17 +145,6 @@ impl Camera {
     }
 }
 
-/// Host-side steering (the "controller in the loop"): from a camera
-/// observation to a (nu, X) command that heads for `target`. X > 0 turns
-/// right (section 3.1.4), so X = -gain * (bearing error), clipped to
-/// `max_offset`.
-pub fn steer_to(obs: &Observation, target: [f64; 2], gain: f64, max_offset: f64) -> f64 {
-    let want = (target[1] - obs.y).atan2(target[0] - obs.x);
-    let mut err = want - obs.heading;
-    err = (err + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    (-gain * err).clamp(-max_offset, max_offset)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -187,17 +157,5 @@ mod tests {
         let m = xs.iter().sum::<f64>() / n as f64;
         let v = xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n as f64;
         assert!(m.abs() < 0.03 && (v - 1.0).abs() < 0.04, "{m} {v}");
-    }
-
-    #[test]
-    fn steering_sign_turns_right_for_targets_on_the_right() {
-        let o = Observation {
-            heading: 0.0,
-            ..Default::default()
-        };
-        // Target at -y is on the right of a fish heading +x: X > 0.
-        assert!(steer_to(&o, [1.0, -1.0], 1.0, 1.0) > 0.0);
-        assert!(steer_to(&o, [1.0, 1.0], 1.0, 1.0) < 0.0);
-        assert_eq!(steer_to(&o, [-1.0, -0.01], 5.0, 1.0), 1.0);
     }
 }

@@ -186,6 +186,8 @@ pub struct Fleet {
     sent: Vec<(u64, Packet)>,
     notes: Vec<Note>,
     summary: LinkSummary,
+    /// Per fish: whether its last acknowledged command was accepted.
+    accepted: Vec<Option<bool>>,
 }
 
 impl Fleet {
@@ -241,6 +243,7 @@ impl Fleet {
             buf: [0; MAX_WIRE],
             sent: Vec::new(),
             notes: Vec::new(),
+            accepted: vec![None; n],
         })
     }
 
@@ -499,15 +502,22 @@ impl Fleet {
         let fish = |peer: u8| usize::from(peer).checked_sub(1);
         match e {
             Event::Acked {
+                peer,
                 result: AckResult::Accepted,
                 ..
             } => {
                 self.summary.commands_accepted += 1;
+                if let Some(a) = fish(peer).and_then(|i| self.accepted.get_mut(i)) {
+                    *a = Some(true);
+                }
             }
             Event::Acked {
                 peer, result, seq, ..
             } => {
                 self.summary.commands_rejected += 1;
+                if let Some(a) = fish(peer).and_then(|i| self.accepted.get_mut(i)) {
+                    *a = Some(false);
+                }
                 self.notes.push((
                     t,
                     fish(peer),
@@ -536,6 +546,27 @@ impl Fleet {
                 format!("host: address {peer} silent"),
             )),
             _ => {}
+        }
+    }
+
+    /// What the host's session knows of each fish, as a host controller
+    /// sees it: whether the fish is heard (its heartbeats and ACKs) and
+    /// whether its last acknowledged command was accepted. `safe` is
+    /// false: the simulated fish send no FEEDBACK, the only message that
+    /// reports the safe state.
+    pub fn telemetry(&self) -> shoal_control::Telemetry {
+        shoal_control::Telemetry {
+            fish: (0..self.boards.len())
+                .map(|i| {
+                    let a = (i + 1) as u8;
+                    shoal_control::FishLink {
+                        fish: a,
+                        link_up: self.host.link_up(a),
+                        last_command_accepted: self.accepted.get(i).copied().flatten(),
+                        safe: false,
+                    }
+                })
+                .collect(),
         }
     }
 

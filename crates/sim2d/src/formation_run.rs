@@ -23,9 +23,11 @@
 //!   between the PHASE rounds ([`crate::fleet::Rounds`]). Receivers decode
 //!   with their controller and dead-reckon the neighbour's phase at the
 //!   received nu ([`Estimator`]).
-//! * **Host.** Only camera poses are used: every frame, each fish is sent
+//! * **Host.** shoal-control's `FormationSwim`, the controller `shoal
+//!   control` runs in the pool, on camera poses only ([`crate::host`]):
+//!   every frame, each fish is sent
 //!   (SET_GAIT through a `shoal_link::session::Session`) the offset X that
-//!   steers it to a point `lookahead` ahead on its lane (`camera::steer_to`
+//!   steers it to a point `lookahead` ahead on its lane (`steer_to`
 //!   on the poses averaged over the last beat period, clipped to
 //!   `max_offset`). The frequency is never changed (it is the common omega
 //!   of the law; the start command is one broadcast frame, so every fish
@@ -42,13 +44,15 @@ use shoal_formation::math::{antiphase_error, wrap_2pi};
 use shoal_link::radio::RadioConfig;
 
 use crate::board::{BoardParams, RadioParams, SimTable, fish_config, peer, whole_us};
-use crate::camera::{Camera, Observation, steer_to, stream};
+use crate::camera::{Camera, stream};
 use crate::error::SimError;
 use crate::fleet::{Fleet, Rounds, ack_bytes, phase_bytes, set_gait_bytes, worst_case_load};
+use crate::host::{Host, address};
 use crate::params::{non_negative, positive};
 use crate::run::{Event, Monitor, RunOutput, Summary, frame};
 use crate::scenario::Scenario;
 use crate::world::{Pose2, TankParams, World};
+use shoal_control::{FormationSwim, Progress};
 
 /// Length of the body behind the joint-1 point (links and fin), m, and of
 /// the head ahead of it, for the default robot (section 2.1).
@@ -583,6 +587,35 @@ fn model_prediction(
     ))
 }
 
+/// The formation's host: shoal-control's [`FormationSwim`] with this
+/// scenario's steering (lanes, lookahead, gain, far wall) in the tank's
+/// arena, at the camera's frame rate.
+fn formation_controller(
+    fs: &FormationScenario,
+    tank: &TankParams,
+    n: usize,
+    camera_period: f64,
+) -> Result<FormationSwim, SimError> {
+    let params = shoal_control::FormationParams {
+        diamond: fs.diamond.clone(),
+        lateral_spacing: fs.lateral_spacing,
+        freq: fs.freq,
+        steer_gain: fs.steer_gain,
+        max_offset: fs.max_offset,
+        lookahead: fs.lookahead,
+        wall_margin: fs.wall_margin,
+        nose: NOSE_M,
+        duration: None,
+    };
+    let arena = shoal_control::Arena {
+        length: tank.length,
+        width: tank.width,
+    };
+    let fish = (0..n).map(address).collect::<Result<Vec<_>, SimError>>()?;
+    FormationSwim::new(&params, &arena, &fish, 1.0 / camera_period)
+        .map_err(|e| SimError::param("formation", e))
+}
+
 /// Runs the formation scenario (`s.kind == Kind::Formation`).
 pub fn run_formation(
     s: &Scenario,
@@ -681,8 +714,8 @@ pub fn run_formation(
     let mut phi_at_start: Option<Vec<f64>> = None;
     let mut coupled = false;
     let mut ended_at_wall = false;
-    let beat_frames = ((1.0 / (fs.freq * s.camera.period)).round() as usize).max(1);
-    let mut history: Vec<Vec<Observation>> = vec![Vec::with_capacity(beat_frames + 1); n];
+    let mut done = false;
+    let mut host = Host::new(formation_controller(fs, &tank, n, s.camera.period)?);
     let estimator = fs.fish_estimator();
     for k in 0..total {
         let now_us = k * u64::from(dt_us);
@@ -715,65 +748,30 @@ pub fn run_formation(
                 .collect();
             com_start = Some((world.time(), xs));
         }
-        // The host: camera poses only, commands through the radio.
+        // The host: shoal-control's formation controller on the camera's
+        // poses, commands through the radio.
         if camera.due(&world) {
             let obs = camera.capture(&world);
             let now_us = world.steps() * u64::from(dt_us);
-            for o in &obs {
-                // Average the poses over one beat: the head yaws at the beat
-                // frequency, and steering on the raw heading would modulate
-                // the offsets X at that frequency (docs/sim2d.md).
-                let h = &mut history[o.fish];
-                h.push(*o);
-                if h.len() > beat_frames {
-                    h.remove(0);
-                }
-                let m = h.len() as f64;
-                let (sx, sy, ss, sc) = h.iter().fold((0.0, 0.0, 0.0, 0.0), |a, q| {
-                    (
-                        a.0 + q.x,
-                        a.1 + q.y,
-                        a.2 + q.heading.sin(),
-                        a.3 + q.heading.cos(),
-                    )
-                });
-                let avg = Observation {
-                    x: sx / m,
-                    y: sy / m,
-                    heading: ss.atan2(sc),
-                    ..*o
-                };
-                let x = steer_to(
-                    &avg,
-                    [avg.x + fs.lookahead, lanes[o.fish]],
-                    fs.steer_gain,
-                    fs.max_offset,
-                );
-                fleet.command(o.fish, fs.freq, x, now_us)?;
-                if o.t >= settle {
-                    cam_speed.0 += o.speed;
-                    cam_speed.1 += 1;
-                }
-                if o.x + NOSE_M > tank.length - fs.wall_margin {
-                    ended_at_wall = true;
-                }
+            if host.frame(&obs, &world, &mut fleet, now_us, &mut out)? == Progress::Done {
+                ended_at_wall = host.controller().ended_at_wall();
+                done = true;
+            }
+            for o in obs.iter().filter(|o| o.t >= settle) {
+                cam_speed.0 += o.speed;
+                cam_speed.1 += 1;
             }
             out.camera.extend(obs);
         }
-        if (k + 1) % log_every == 0 || ended_at_wall || k + 1 == total {
+        if (k + 1) % log_every == 0 || done || k + 1 == total {
             push_frame(&world, &fleet, &mut out, &mut rec);
             monitor.tick(world.time(), (k + 1) as f64 / total as f64);
         }
-        if ended_at_wall {
-            out.events.push(Event {
-                t: world.time(),
-                kind: "far_wall".into(),
-                fish: None,
-                text: "a fish reached the far wall: run ended".into(),
-            });
+        if done {
             break;
         }
     }
+    out.controller = Some(host.summary());
     let t_end = world.time();
     let speed = match &com_start {
         Some((t0, xs)) if t_end > *t0 => {

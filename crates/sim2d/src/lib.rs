@@ -15,6 +15,7 @@ pub mod error;
 pub mod fleet;
 pub mod formation_run;
 pub mod gait;
+pub mod host;
 pub mod hydro;
 pub mod log;
 pub mod measure;

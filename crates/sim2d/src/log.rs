@@ -158,7 +158,7 @@ pub fn write_mcap<W: std::io::Write + std::io::Seek>(out: &RunOutput, w: W) -> R
         let t = ns(f.t);
         while ev_i < out.events.len() && ns(out.events[ev_i].t) <= t {
             let e = &out.events[ev_i];
-            let level = if e.kind == "failure" || e.kind == "warning" {
+            let level = if e.kind == "timeout" || e.kind == "warning" {
                 3
             } else {
                 2

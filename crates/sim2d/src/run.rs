@@ -2,12 +2,13 @@
 //! records that the log, the render and the summary are made from.
 
 use serde::Serialize;
-use shoal_games::obstacle::agent::{ObstacleFish, Role, UpdateRate};
+use shoal_control::{ObstacleMember, ObstacleTask};
 
 use crate::board::{fish_config, whole_us};
-use crate::camera::{Camera, Observation, steer_to, stream};
+use crate::camera::{Camera, Observation, stream};
 use crate::error::SimError;
 use crate::fleet::{Fleet, LinkSummary};
+use crate::host::{Host, address};
 use crate::hydro::V2;
 use crate::measure::{fit_circle, steady_speed};
 use crate::scenario::{Kind, ObstacleScenario, Scenario};
@@ -151,6 +152,10 @@ pub struct RunOutput {
     /// `/link/tx`.
     #[serde(skip)]
     pub link_tx: Vec<(u64, shoal_link::Packet)>,
+    /// The host controller's own summary (`shoal_control::Controller::summary`,
+    /// what `shoal control --json` reports as `controller`): obstacle and
+    /// formation runs, which run shoal-control's controllers.
+    pub controller: Option<serde_json::Value>,
 }
 
 impl RunOutput {
@@ -166,6 +171,7 @@ impl RunOutput {
             obstacle: None,
             formation: None,
             link_tx: Vec::new(),
+            controller: None,
         }
     }
 
@@ -413,10 +419,47 @@ fn start_pose(
     }
 }
 
-#[derive(Clone, Copy, PartialEq)]
-enum Phase {
-    Approach,
-    Push,
+/// The obstacle task's host: shoal-control's [`ObstacleTask`] with this
+/// scenario's parameters (the simulator's reset between tasks replaces its
+/// `return_to_start`).
+fn obstacle_controller(
+    s: &Scenario,
+    o: &ObstacleScenario,
+    ob: &ObstacleParams,
+    starts: &[Pose2],
+) -> Result<ObstacleTask, SimError> {
+    let members = starts
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            Ok(ObstacleMember {
+                fish: address(i)?,
+                personality: Some(o.initial_personality),
+                start: Some(shoal_control::Pose {
+                    x: p.x,
+                    y: p.y,
+                    heading: p.heading,
+                }),
+            })
+        })
+        .collect::<Result<Vec<_>, SimError>>()?;
+    let params = shoal_control::ObstacleParams {
+        seed: s.seed,
+        tasks: o.tasks,
+        time_limit: o.time_limit,
+        lambda: o.lambda,
+        initial_personality: o.initial_personality,
+        push_freq: o.push_freq,
+        decision_time_unit: o.decision_time_unit,
+        fixed_pushers: o.fixed_pushers,
+        success_displacement: ob.success_displacement,
+        obstacle_length: ob.length,
+        obstacle_thickness: ob.thickness,
+        return_to_start: false,
+        return_law: None,
+        ..shoal_control::ObstacleParams::default()
+    };
+    ObstacleTask::new(&params, &members).map_err(|e| SimError::param("obstacle", e))
 }
 
 fn run_obstacle(
@@ -438,182 +481,85 @@ fn run_obstacle(
     let dt_us = whole_us("dt", s.dt)?;
     let period_us = s.board.period_us(s.dt)?;
     let mut configs = Vec::with_capacity(n);
+    let mut starts = Vec::with_capacity(n);
     for i in 0..n {
         let p = start_pose(i, n, &tank, &ob, [0.0; 3]);
         world.add_fish(s.fish.clone(), p)?;
         configs.push(fish_config(i, period_us)?);
+        starts.push(p);
     }
     let mut fleet = Fleet::new(&configs, &table, s.command_radio()?, dt_us, None)?;
     let now = |w: &World| w.steps() * u64::from(dt_us);
-    let peer = |e: shoal_games::GamesError| SimError::Peer(format!("games: {e}"));
-    let rate = UpdateRate::new(o.lambda).map_err(peer)?;
-    let mut agents: Vec<ObstacleFish> = (0..n)
-        .map(|_| ObstacleFish::new(o.initial_personality))
-        .collect::<Result<_, _>>()
-        .map_err(peer)?;
+    let mut host = Host::new(obstacle_controller(s, o, &ob, &starts)?);
     let mut camera = Camera::new(s.camera.clone(), stream(s.seed, u64::MAX, 0))?;
     let log_every = ((s.log_period / s.dt).round() as u64).max(1);
-    let steps_per_task = (o.time_limit / s.dt).round() as u64;
+    // The controller ends a task at the first frame at or after the time
+    // limit; two frames of margin, then the run is in error.
+    let max_steps = ((o.time_limit + 2.0 * camera.period()) / s.dt).ceil() as u64 + 1;
     let mut out = RunOutput {
         obstacle: Some((ob.clone(), ob_start)),
         ..RunOutput::empty(Some(tank.clone()))
     };
-    let mut clock = 0.0; // time of the task start in the run's time line
     for task in 0..o.tasks {
-        let mut rng = stream(s.seed, task as u64, 1);
+        // The simulator's reset: the obstacle back in its gap, the fish at
+        // their start poses with the task's jitter, stopped.
         world.reset_obstacle();
+        let jitter = host.controller().start_jitter().to_vec();
         for i in 0..n {
-            let j = [
-                crate::camera::normal(&mut rng),
-                crate::camera::normal(&mut rng),
-                crate::camera::normal(&mut rng),
-            ];
+            let j = jitter.get(i).copied().unwrap_or([0.0; 3]);
             world.place_fish(i, start_pose(i, n, &tank, &ob, j))?;
             fleet.command(i, 0.0, 0.0, now(&world))?;
         }
         camera.reset_history();
-        let n_b = agents.iter().filter(|a| a.is_bold()).count();
-        // Roles: None = undecided / waiting.
-        let mut roles: Vec<Option<Role>> = vec![None; n];
-        let mut initiator = None;
-        // t_D in units of `decision_time_unit` seconds (section 6.2.1).
-        let decision: Vec<f64> = agents
-            .iter()
-            .map(|a| a.decision_time(&mut rng) * o.decision_time_unit)
-            .collect();
-        if let Some(k) = o.fixed_pushers {
-            // Table 6.1: k pushers chosen at random, from t = 0.
-            let mut idx: Vec<usize> = (0..n).collect();
-            for a in (1..n).rev() {
-                let b = (rand::RngExt::random::<u64>(&mut rng) % (a as u64 + 1)) as usize;
-                idx.swap(a, b);
-            }
-            for (r, &i) in idx.iter().enumerate() {
-                roles[i] = Some(if r < k {
-                    Role::Follower
-                } else {
-                    Role::FreeRider
-                });
-            }
-        }
-        let mut phase = vec![Phase::Approach; n];
-        let t0 = world.time();
-        let mut success = false;
-        let mut t_task = o.time_limit;
-        for k in 1..=steps_per_task {
+        host.controller_mut().next_task();
+        let mut ended = false;
+        for k in 1..=max_steps {
             fleet.step(now(&world))?;
             fleet.apply(&mut world)?;
             out.take_notes(&mut fleet);
             world.step()?;
-            let t = world.time() - t0;
-            // The game: the first decision time makes an initiator, the
-            // others respond when they see it (section 6.2.1).
-            if o.fixed_pushers.is_none() && initiator.is_none() {
-                let (first, &td) = decision
-                    .iter()
-                    .enumerate()
-                    .min_by(|a, b| a.1.total_cmp(b.1))
-                    .ok_or_else(|| SimError::param("fish", "no fish"))?;
-                if t >= td {
-                    initiator = Some(first);
-                    roles[first] = Some(Role::Initiator);
-                    out.events.push(Event {
-                        t: world.time(),
-                        kind: "initiator".into(),
-                        fish: Some(first),
-                        text: format!("task {task}: fish {first} initiates at {t:.2} s"),
-                    });
-                    for i in 0..n {
-                        if i != first {
-                            let r = agents[i].role(decision[i], Some(td), &mut rng);
-                            roles[i] = Some(r);
-                            out.events.push(Event {
-                                t: world.time(),
-                                kind: if r == Role::Follower {
-                                    "follower"
-                                } else {
-                                    "free_rider"
-                                }
-                                .into(),
-                                fish: Some(i),
-                                text: format!("task {task}: fish {i} {:?}", r),
-                            });
-                        }
-                    }
-                }
-            }
             if camera.due(&world) {
                 let obs = camera.capture(&world);
-                let c_players: Vec<usize> = (0..n)
-                    .filter(|&i| roles[i].map(|r| r.is_cooperator()).unwrap_or(false))
-                    .collect();
-                let ob_pose = world.obstacle_pose().unwrap_or(ob_start);
-                for o2 in &obs {
-                    let i = o2.fish;
-                    let is_c = roles[i].map(|r| r.is_cooperator()).unwrap_or(false);
-                    if !is_c {
-                        fleet.command(i, 0.0, 0.0, now(&world))?;
-                        continue;
-                    }
-                    let slot = c_players.iter().position(|&c| c == i).unwrap_or(0);
-                    let m = c_players.len().max(1) as f64;
-                    let sy = ob_pose.y + 0.8 * ob.length * ((slot as f64 + 0.5) / m - 0.5);
-                    let face = ob_pose.x - ob.thickness / 2.0;
-                    let target = match phase[i] {
-                        Phase::Approach => {
-                            let a = [face - 0.35, sy];
-                            if (o2.x - a[0]).abs() < 0.12 && (o2.y - a[1]).abs() < 0.12 {
-                                phase[i] = Phase::Push;
-                            }
-                            a
-                        }
-                        Phase::Push => [face + 1.0, sy],
-                    };
-                    let x = steer_to(o2, target, 1.5, 1.0);
-                    fleet.command(i, o.push_freq, x, now(&world))?;
-                }
+                host.frame(&obs, &world, &mut fleet, now(&world), &mut out)?;
                 out.camera.extend(obs);
+                ended = host.controller().tasks().len() > task;
             }
             if k % log_every == 0 {
                 out.frames.push(frame(&world, &fleet));
-                let frac = (task as f64 + k as f64 / steps_per_task as f64) / o.tasks as f64;
+                let frac =
+                    (task as f64 + (k as f64 * s.dt / o.time_limit).min(1.0)) / o.tasks as f64;
                 monitor.tick(world.time(), frac);
             }
-            if world.obstacle_displacement().unwrap_or(0.0) >= ob.success_displacement {
-                success = true;
-                t_task = t;
+            if ended {
                 break;
             }
         }
+        if !ended {
+            return Err(SimError::param(
+                "obstacle",
+                format!(
+                    "task {task} did not end within its time limit of {} s",
+                    o.time_limit
+                ),
+            ));
+        }
         // A frame at the end of every task (before the reset).
         out.frames.push(frame(&world, &fleet));
-        let n_c = roles
-            .iter()
-            .filter(|r| r.map(|r| r.is_cooperator()).unwrap_or(false))
-            .count();
-        if let Some(i) = initiator {
-            agents[i].after_task(Role::Initiator, success, rate);
-        }
-        out.events.push(Event {
-            t: world.time(),
-            kind: if success { "success" } else { "failure" }.into(),
-            fish: initiator,
-            text: format!(
-                "task {task}: {} with n_C = {n_c} after {t_task:.2} s",
-                if success { "removed" } else { "failed" }
-            ),
-        });
-        out.tasks.push(TaskRecord {
-            index: task,
-            initiator,
-            n_c,
-            n_b,
-            success,
-            time: t_task,
-            personalities: agents.iter().map(|a| a.personality()).collect(),
-        });
-        clock += t_task;
     }
+    let ctl = host.controller();
+    out.tasks = ctl
+        .tasks()
+        .iter()
+        .map(|t| TaskRecord {
+            index: t.index,
+            initiator: t.initiator.and_then(|a| usize::from(a).checked_sub(1)),
+            n_c: t.n_c,
+            n_b: t.n_b,
+            success: t.success,
+            time: t.time_s,
+            personalities: t.fish.iter().map(|f| f.s).collect(),
+        })
+        .collect();
     let nt = out.tasks.len().max(1) as f64;
     out.summary = Summary {
         kind: "obstacle".into(),
@@ -623,12 +569,13 @@ fn run_obstacle(
         mean_n_c: Some(out.tasks.iter().map(|t| t.n_c as f64).sum::<f64>() / nt),
         mean_n_b: Some(out.tasks.iter().map(|t| t.n_b as f64).sum::<f64>() / nt),
         success_rate: Some(out.tasks.iter().filter(|t| t.success).count() as f64 / nt),
-        mean_task_time_s: Some(clock / nt),
+        mean_task_time_s: Some(out.tasks.iter().map(|t| t.time).sum::<f64>() / nt),
         tasks: Some(out.tasks.len()),
-        personalities: Some(agents.iter().map(|a| a.personality()).collect()),
+        personalities: Some(ctl.personalities().iter().map(|p| p.1).collect()),
         link: Some(fleet.summary(world.time())),
         ..Summary::default()
     };
     out.link_tx = fleet.sent().to_vec();
+    out.controller = Some(host.summary());
     Ok(out)
 }

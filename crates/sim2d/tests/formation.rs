@@ -355,6 +355,10 @@ fn the_far_wall_ends_the_run_in_the_3_m_tank() {
     assert!(f.ended_at_wall);
     assert!(out.summary.sim_time_s < 12.0, "{}", out.summary.sim_time_s);
     assert!(out.events.iter().any(|e| e.kind == "far_wall"));
+    // The host is shoal-control's FormationSwim: its summary is the run's.
+    let c = out.controller.as_ref().expect("controller summary");
+    assert_eq!(c["controller"], "formation");
+    assert_eq!(c["ended_at_wall"], true);
     let tank = TankParams::default();
     for fr in &out.frames.last().unwrap().fish {
         assert!(

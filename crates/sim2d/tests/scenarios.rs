@@ -78,6 +78,59 @@ fn obstacle_game_runs_and_is_deterministic() {
 }
 
 #[test]
+fn the_obstacle_run_is_shoal_controls_controller_in_the_tank() {
+    // The host of the simulated task is shoal-control's ObstacleTask: its
+    // own summary (what `shoal control --json` reports) has the run's
+    // tasks, roles and personalities, and its events are the run's.
+    let cfg = ObstacleScenario {
+        number: 1,
+        fish: 3,
+        tasks: 2,
+        ..Default::default()
+    };
+    let mut s = Scenario::obstacle(cfg, 5);
+    s.dt = 2e-3;
+    let out = run(&s, &mut Quiet).unwrap();
+    let c = out.controller.as_ref().expect("controller summary");
+    assert_eq!(c["controller"], "obstacle");
+    assert_eq!(c["tasks_done"], 2);
+    assert_eq!(c["state"], "finished");
+    let tasks = c["tasks"].as_array().unwrap();
+    for (t, ct) in out.tasks.iter().zip(tasks) {
+        assert_eq!(ct["n_c"].as_u64().unwrap() as usize, t.n_c);
+        assert_eq!(ct["success"].as_bool().unwrap(), t.success);
+        // Addresses are indices + 1.
+        let init = ct["initiator"].as_u64().map(|a| a as usize - 1);
+        assert_eq!(init, t.initiator);
+        let roles: Vec<&str> = ct["fish"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["role"].as_str().unwrap())
+            .collect();
+        assert_eq!(roles.iter().filter(|r| **r == "initiator").count(), 1);
+        let c_players = roles
+            .iter()
+            .filter(|r| **r == "initiator" || **r == "follower")
+            .count();
+        assert_eq!(c_players, t.n_c);
+    }
+    for kind in ["task_start", "initiator", "task_end"] {
+        assert_eq!(
+            out.events.iter().filter(|e| e.kind == kind).count(),
+            2,
+            "{kind}"
+        );
+    }
+    // The controller decides once per 40 ms camera frame: every initiation
+    // is at a frame time, a multiple of 40 ms.
+    for e in out.events.iter().filter(|e| e.kind == "initiator") {
+        let k = e.t / 0.04;
+        assert!((k - k.round()).abs() < 1e-6, "{}", e.t);
+    }
+}
+
+#[test]
 fn outputs_render_and_log() {
     let mut s = Scenario::single(Kind::Swim, 2.0, 0.0, 2.0);
     s.tank = Some(Default::default());

@@ -84,7 +84,9 @@ fn decision_time_unit_is_validated_with_its_line() {
 
 #[test]
 fn initiators_appear_later_with_a_slower_decision_clock() {
-    // Same seed, same draws of t_D: the initiation time scales with the unit.
+    // Same seed, same draws of t_D: the initiation time scales with the unit
+    // (the host decides once per 40 ms camera frame, so the fast clock's
+    // initiation is a frame after the task's start).
     let first_initiation = |unit: f64| {
         let text = format!(
             "kind = \"obstacle\"\ndt = 0.002\n[obstacle]\nnumber = 1\nfish = 3\ntasks = 1\ndecision_time_unit = {unit}\n"
@@ -97,6 +99,6 @@ fn initiators_appear_later_with_a_slower_decision_clock() {
             .map(|e| e.t)
             .unwrap()
     };
-    let (fast, slow) = (first_initiation(0.04), first_initiation(0.4));
-    assert!(slow > 5.0 * fast, "{fast} vs {slow}");
+    let (fast, slow) = (first_initiation(0.04), first_initiation(10.0));
+    assert!(slow > 10.0 * fast, "{fast} vs {slow}");
 }
