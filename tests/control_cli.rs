@@ -66,6 +66,23 @@ fn bad_inputs_fail_with_one_line_before_anything_moves() {
     .unwrap()
     .replace("tolerance = 0.1 ", "tolerance = 0.1\npush_freq = 2.5 ");
     std::fs::write(&bad, text).unwrap();
+    // Without --radio or a [radio] table, or --poses or [poses], nothing
+    // runs; a picture that cannot be written is refused up front.
+    one_line_usage_error(&["control", sc, "--poses", "udp://127.0.0.1:0"], "no radio");
+    one_line_usage_error(&["control", sc, "--radio", "/dev/null"], "no camera");
+    one_line_usage_error(
+        &[
+            "control",
+            sc,
+            "--radio",
+            "/dev/null",
+            "--poses",
+            "udp://127.0.0.1:0",
+            "--png",
+            "/nonexistent-dir/paths.png",
+        ],
+        "--png",
+    );
     // A key the goto controller does not read is an error naming its line.
     one_line_usage_error(
         &[
@@ -171,24 +188,28 @@ fn control_drives_a_robot_process_from_udp_poses_and_stops_it() {
         s.truncate(cut);
         s
     };
-    let sc = dir.join("goto1.toml");
-    std::fs::write(&sc, one).unwrap();
-    let log = dir.join("control.mcap");
     let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
     let port = probe.local_addr().unwrap().port();
     drop(probe);
+    // The camera and the radio come from the scenario's own tables.
+    let one = format!(
+        "{one}\n[poses]\nudp = \"127.0.0.1:{port}\"\n\n[radio]\nshared = \"{}\"\n",
+        link.slaves[1]
+    );
+    let sc = dir.join("goto1.toml");
+    std::fs::write(&sc, one).unwrap();
+    let log = dir.join("control.mcap");
+    let png = dir.join("paths.png");
     let control = shoal()
         .args([
             "control",
             sc.to_str().unwrap(),
-            "--radio",
-            &link.slaves[1],
-            "--poses",
-            &format!("udp://127.0.0.1:{port}"),
             "--duration",
             "3",
             "--log",
             log.to_str().unwrap(),
+            "--png",
+            png.to_str().unwrap(),
             "--json",
         ])
         .stdout(Stdio::piped())
@@ -236,4 +257,18 @@ fn control_drives_a_robot_process_from_udp_poses_and_stops_it() {
         .filter(|m| m.channel.topic == "/control/commands")
         .count();
     assert!(n > 0);
+    // The picture decodes, and the fish's one observed point (0.4, 0.5) is
+    // drawn in the first colour (200 px/m, 10 px margin, +y up).
+    let dec = png::Decoder::new(std::io::Cursor::new(std::fs::read(&png).unwrap()));
+    let mut r = dec.read_info().unwrap();
+    let mut buf = vec![0; r.output_buffer_size().unwrap()];
+    let info = r.next_frame(&mut buf).unwrap();
+    let (w, h) = (info.width as usize, info.height as usize);
+    assert_eq!((w, h), (620, 420));
+    let (c, row) = (10 + 80, 10 + 300);
+    let i = (row * w + c) * 3;
+    assert_eq!(
+        [buf[i], buf[i + 1], buf[i + 2]],
+        shoal_control::trails::PALETTE[0]
+    );
 }

@@ -5,6 +5,7 @@
 //! first command; Ctrl-C or SIGTERM stops every fish (STOP acknowledged,
 //! retried) and closes the log.
 
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
@@ -13,7 +14,11 @@ use clap::Args;
 use shoal_control::poses::{McapReplay, PoseFeedConfig, PoseSource, ReplaySpeed, UdpPoses};
 use shoal_control::radio::{LinkRadio, RadioConfig};
 use shoal_control::rt::{LoopConfig, run};
-use shoal_control::{Controller, Scenario};
+use shoal_control::trails::Trails;
+use shoal_control::{
+    Addressed, Controller, Event, FishPort, Frame, PosesSpec, Progress, RadioSpec, Scenario,
+    Telemetry,
+};
 
 use super::{CliError, CliResult};
 
@@ -25,25 +30,176 @@ pub struct ControlArgs {
     pub scenario: String,
     /// The radio: one serial device shared by every fish (addressed frames,
     /// the thesis's single radio), or `ADDR=DEVICE,ADDR=DEVICE,...` for one
-    /// device per fish.
+    /// device per fish. Default: the scenario's `[radio]`.
     #[arg(long)]
-    pub radio: String,
+    pub radio: Option<String>,
     /// The camera: `udp://HOST:PORT` (bind and receive the JSON pose
     /// datagrams of docs/control.md) or `mcap:FILE` (replay the camera
-    /// observations of a log at their recorded times).
+    /// observations of a log at their recorded times). Default: the
+    /// scenario's `[poses]`.
     #[arg(long)]
-    pub poses: String,
+    pub poses: Option<String>,
     /// Write the MCAP log (observations, commands, link events, loop
     /// timing) here.
     #[arg(long, short = 'o')]
     pub log: Option<String>,
+    /// Write a PNG of the fish's (and the obstacle's) paths as the camera
+    /// saw them here, when the run ends.
+    #[arg(long)]
+    pub png: Option<String>,
     /// End after this many seconds (default: when the controller is done,
     /// the replay ends, or on SIGINT/SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Print the summary as JSON.
+    /// Print the summary as JSON (no progress bar).
     #[arg(long)]
     pub json: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Where the camera frames come from, from `--poses` or `[poses]`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum PoseInput {
+    Udp(String),
+    Mcap(String),
+}
+
+/// Which devices reach the fish, from `--radio` or `[radio]`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+enum RadioInput {
+    Shared(String),
+    PerFish(Vec<(u8, String)>),
+}
+
+/// `--poses` if given, else the scenario's `[poses]` (an MCAP path relative
+/// to the scenario file).
+fn pose_input(flag: Option<&str>, scenario: &Scenario, file: &str) -> CliResult<PoseInput> {
+    if let Some(spec) = flag {
+        if let Some(addr) = spec.strip_prefix("udp://") {
+            return Ok(PoseInput::Udp(addr.to_string()));
+        }
+        if let Some(path) = spec.strip_prefix("mcap:") {
+            return Ok(PoseInput::Mcap(path.to_string()));
+        }
+        return Err(CliError::Usage(format!(
+            "--poses {spec:?}: use udp://HOST:PORT or mcap:FILE"
+        )));
+    }
+    match &scenario.poses {
+        Some(PosesSpec::Udp(a)) => Ok(PoseInput::Udp(a.clone())),
+        Some(PosesSpec::Mcap(p)) => {
+            let base = Path::new(file).parent().unwrap_or(Path::new(""));
+            Ok(PoseInput::Mcap(base.join(p).display().to_string()))
+        }
+        None => Err(CliError::Usage(format!(
+            "{file}: no camera: give --poses udp://HOST:PORT or mcap:FILE, or a [poses] table"
+        ))),
+    }
+}
+
+/// `--radio` if given, else the scenario's `[radio]`.
+fn radio_input(flag: Option<&str>, scenario: &Scenario, file: &str) -> CliResult<RadioInput> {
+    if let Some(spec) = flag {
+        return Ok(match radio_ports(spec)? {
+            None => RadioInput::Shared(spec.to_string()),
+            Some(p) => RadioInput::PerFish(p),
+        });
+    }
+    match &scenario.radio {
+        Some(RadioSpec::Shared(d)) => Ok(RadioInput::Shared(d.clone())),
+        Some(RadioSpec::PerFish(ports)) => Ok(RadioInput::PerFish(
+            ports
+                .iter()
+                .map(|FishPort { address, device }| (*address, device.clone()))
+                .collect(),
+        )),
+        None => Err(CliError::Usage(format!(
+            "{file}: no radio: give --radio DEVICE or ADDR=DEVICE,..., or a [radio] table"
+        ))),
+    }
+}
+
+/// The scenario's controller as the loop drives it, watched on the way:
+/// every frame goes into the trails (`--png`), and the progress bar counts
+/// tasks (obstacle: `task_end` events) or elapsed time.
+struct Watched<'a> {
+    inner: &'a mut dyn Controller,
+    trails: Option<&'a mut Trails>,
+    bar: &'a indicatif::ProgressBar,
+    by_tasks: bool,
+    t0: Option<u64>,
+    frames: u64,
+}
+
+impl Controller for Watched<'_> {
+    fn name(&self) -> &'static str {
+        self.inner.name()
+    }
+
+    fn step(&mut self, frame: &Frame, link: &Telemetry, out: &mut Vec<Addressed>) -> Progress {
+        if let Some(t) = self.trails.as_deref_mut() {
+            t.record(frame);
+        }
+        let t0 = *self.t0.get_or_insert(frame.t_us);
+        self.frames += 1;
+        if !self.by_tasks && self.frames.is_multiple_of(25) {
+            self.bar
+                .set_position(frame.t_us.saturating_sub(t0) / 1_000_000);
+        }
+        self.inner.step(frame, link, out)
+    }
+
+    fn take_events(&mut self) -> Vec<Event> {
+        let events = self.inner.take_events();
+        for e in &events {
+            if self.by_tasks && e.kind == "task_end" {
+                self.bar.inc(1);
+            }
+            if matches!(
+                e.kind.as_str(),
+                "success" | "timeout" | "far_wall" | "end" | "return_failed"
+            ) {
+                self.bar.set_message(e.text.clone());
+            }
+        }
+        events
+    }
+
+    fn summary(&self) -> serde_json::Value {
+        self.inner.summary()
+    }
+}
+
+/// The progress bar: tasks for the obstacle controller, seconds of
+/// `--duration` otherwise (a counter of seconds without one).
+fn progress_bar(
+    scenario: &Scenario,
+    duration: Option<f64>,
+    hidden: bool,
+) -> indicatif::ProgressBar {
+    if hidden {
+        return indicatif::ProgressBar::hidden();
+    }
+    let (bar, template) = match (&scenario.controller, duration) {
+        (shoal_control::ControllerSpec::Obstacle(p), _) => (
+            indicatif::ProgressBar::new(p.tasks as u64),
+            "{elapsed_precise} [{bar:30}] task {pos}/{len} {msg}",
+        ),
+        (_, Some(d)) => (
+            indicatif::ProgressBar::new(d.ceil() as u64),
+            "{elapsed_precise} [{bar:30}] {pos}/{len} s {msg}",
+        ),
+        (_, None) => (
+            indicatif::ProgressBar::no_length(),
+            "{elapsed_precise} {pos} s {msg}",
+        ),
+    };
+    if let Ok(style) = indicatif::ProgressStyle::with_template(template) {
+        bar.set_style(style.progress_chars("=> "));
+    }
+    bar
 }
 
 fn usage(what: &str, e: impl std::fmt::Display) -> CliError {
@@ -69,23 +225,23 @@ fn radio_ports(spec: &str) -> CliResult<Option<Vec<(u8, String)>>> {
         .map(Some)
 }
 
-fn pose_source(spec: &str, fish: &[u8]) -> CliResult<Box<dyn PoseSource>> {
-    if let Some(addr) = spec.strip_prefix("udp://") {
-        let cfg = PoseFeedConfig {
-            fish: Some(fish.to_vec()),
-            ..PoseFeedConfig::default()
-        };
-        let src = UdpPoses::bind(&format!("udp://{addr}"), cfg).map_err(|e| usage("--poses", e))?;
-        return Ok(Box::new(src));
+fn pose_source(input: &PoseInput, fish: &[u8]) -> CliResult<Box<dyn PoseSource>> {
+    match input {
+        PoseInput::Udp(addr) => {
+            let cfg = PoseFeedConfig {
+                fish: Some(fish.to_vec()),
+                ..PoseFeedConfig::default()
+            };
+            let src =
+                UdpPoses::bind(&format!("udp://{addr}"), cfg).map_err(|e| usage("--poses", e))?;
+            Ok(Box::new(src))
+        }
+        PoseInput::Mcap(path) => {
+            let src = McapReplay::open(path, ReplaySpeed::Recorded { factor: 1.0 })
+                .map_err(|e| usage("--poses", e))?;
+            Ok(Box::new(src))
+        }
     }
-    if let Some(path) = spec.strip_prefix("mcap:") {
-        let src = McapReplay::open(path, ReplaySpeed::Recorded { factor: 1.0 })
-            .map_err(|e| usage("--poses", e))?;
-        return Ok(Box::new(src));
-    }
-    Err(CliError::Usage(format!(
-        "--poses {spec:?}: use udp://HOST:PORT or mcap:FILE"
-    )))
 }
 
 /// Runs `shoal control`.
@@ -106,13 +262,18 @@ pub fn run_control(a: ControlArgs) -> CliResult {
     }
     let mut rcfg = RadioConfig::new(scenario.timing.baud);
     rcfg.utilization = scenario.timing.utilization;
+    let pose_in = pose_input(a.poses.as_deref(), &scenario, &a.scenario)?;
+    let radio_in = radio_input(a.radio.as_deref(), &scenario, &a.scenario)?;
+    if let Some(p) = &a.png {
+        check_writable("--png", p)?;
+    }
     // Everything that can fail is opened before anything moves: the pose
     // source, then the radio (a missing device is a one-line error), then
     // the log.
-    let mut poses = pose_source(&a.poses, &fish)?;
-    let mut radio = match radio_ports(&a.radio)? {
-        None => LinkRadio::open_shared(&a.radio, &fish, rcfg),
-        Some(ports) => LinkRadio::open_per_fish(&ports, rcfg),
+    let mut poses = pose_source(&pose_in, &fish)?;
+    let mut radio = match &radio_in {
+        RadioInput::Shared(dev) => LinkRadio::open_shared(dev, &fish, rcfg),
+        RadioInput::PerFish(ports) => LinkRadio::open_per_fish(ports, rcfg),
     }
     .map_err(|e| usage("--radio", e))?;
     let mut log = match &a.log {
@@ -125,15 +286,36 @@ pub fn run_control(a: ControlArgs) -> CliResult {
             .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)))
             .map_err(|e| CliError::Core(format!("cannot handle signal {sig}: {e}")))?;
     }
+    let mut trails = a.png.as_ref().map(|_| Trails::new(scenario.arena, &fish));
+    let bar = progress_bar(&scenario, a.duration, a.json || a.quiet);
+    let mut watched = Watched {
+        inner: controller.as_mut(),
+        trails: trails.as_mut(),
+        bar: &bar,
+        by_tasks: matches!(
+            scenario.controller,
+            shoal_control::ControllerSpec::Obstacle(_)
+        ),
+        t0: None,
+        frames: 0,
+    };
     let report = run(
-        controller.as_mut(),
+        &mut watched,
         poses.as_mut(),
         &mut radio,
         &config,
         log.as_mut(),
         &stop,
-    )
-    .map_err(|e| CliError::Core(e.to_string()))?;
+    );
+    bar.finish_and_clear();
+    // The picture is written whatever ended the run.
+    if let (Some(p), Some(t)) = (&a.png, &trails) {
+        let bytes = t
+            .render_png(200.0)
+            .map_err(|e| CliError::Core(e.to_string()))?;
+        std::fs::write(p, bytes).map_err(|e| CliError::io(p.clone(), e))?;
+    }
+    let report = report.map_err(|e| CliError::Core(e.to_string()))?;
     let summary = serde_json::json!({
         "schema_version": 1,
         "scenario": a.scenario,
@@ -157,6 +339,29 @@ pub fn run_control(a: ControlArgs) -> CliResult {
             "{}",
             serde_json::to_string_pretty(&summary["controller"]).unwrap_or_default()
         );
+        if let Some(p) = &a.png {
+            println!("PNG of the observed paths: {p}");
+        }
+    }
+    Ok(())
+}
+
+/// A file can be created at `path` (checked before anything moves; the
+/// picture is written at the end).
+fn check_writable(flag: &str, path: &str) -> CliResult {
+    let p = Path::new(path);
+    let dir = p
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        return Err(CliError::Usage(format!(
+            "{flag} {path}: the directory {} does not exist",
+            dir.display()
+        )));
+    }
+    if p.is_dir() {
+        return Err(CliError::Usage(format!("{flag} {path}: is a directory")));
     }
     Ok(())
 }

@@ -123,6 +123,8 @@ fn controller(kind: &str, n: usize) -> BuiltController {
         arena,
         timing: LoopSpec::default(),
         controller,
+        poses: None,
+        radio: None,
     }
     .build()
     .unwrap_or_else(|e| panic!("{e}"))

@@ -26,6 +26,7 @@ pub mod sequence;
 pub mod stats;
 pub mod steer;
 mod timed;
+pub mod trails;
 pub mod types;
 
 pub use circle::{Circle, CircleMode, CircleParams, ClosedCircle, OpenCircle, Turn};
@@ -36,7 +37,8 @@ pub use obstacle::{
     FishOutcome, ObstacleMember, ObstacleParams, ObstacleTask, TaskRole, TaskState, TaskSummary,
 };
 pub use scenario::{
-    Arena, BuiltController, ControllerSpec, FishSpec, LoopSpec, Scenario, StartPose,
+    Arena, BuiltController, ControllerSpec, FishPort, FishSpec, LoopSpec, PosesSpec, RadioSpec,
+    Scenario, StartPose,
 };
 pub use sequence::{Sequence, SequenceParams, SequenceStep};
 pub use steer::{PoseAverager, steer_to};

@@ -19,7 +19,19 @@
 //!
 //! [controller.goto]        # exactly one of goto, sequence, circle,
 //! ...                      # formation, obstacle
+//!
+//! [poses]                  # optional; exactly one of:
+//! udp = "0.0.0.0:9870"     #   the UDP pose feed to bind, or
+//! # mcap = "run.mcap"      #   a log to replay (relative to this file)
+//!
+//! [radio]                  # optional; exactly one of:
+//! shared = "/dev/ttyUSB0"  #   one radio for every fish, or
+//! # per_fish = [{ address = 1, device = "/dev/ttyUSB0" }, ...]
 //! ```
+//!
+//! `[poses]` and `[radio]` say where the camera and the radio of this
+//! experiment are; `shoal control --poses/--radio` override them (e.g. the
+//! simulator's pseudo-terminals instead of the pool's devices).
 //!
 //! The controller is an externally tagged enum ([`ControllerSpec`]): the
 //! table under `[controller]` names the controller and holds only its
@@ -248,6 +260,112 @@ impl ControllerSpec {
     }
 }
 
+/// Where the camera frames come from (`[poses]`, one key).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PosesSpec {
+    /// `udp = "HOST:PORT"`: bind there and receive the JSON pose datagrams
+    /// (`poses::parse_datagram`).
+    Udp(String),
+    /// `mcap = "FILE"`: replay the camera observations of a `shoal control`
+    /// or `shoal sim` log at their recorded times; a relative path is
+    /// relative to the scenario file.
+    Mcap(String),
+}
+
+/// One fish's own radio device (`per_fish = [{ address, device }]`).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FishPort {
+    /// The fish's link address (one of the scenario's fish).
+    pub address: u8,
+    /// Its serial device.
+    pub device: String,
+}
+
+/// Which serial devices reach the fish (`[radio]`, one key).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RadioSpec {
+    /// `shared = "DEVICE"`: one radio, every fish addressed on it (the
+    /// thesis's single radio, section 2.2).
+    Shared(String),
+    /// `per_fish = [{ address = 1, device = "..." }, ...]`: one device per
+    /// fish, every scenario fish exactly once.
+    PerFish(Vec<FishPort>),
+}
+
+impl PosesSpec {
+    /// Checks the value (a `HOST:PORT` with a port number; a non-empty
+    /// file name).
+    pub fn validate(&self) -> Result<(), ControlError> {
+        match self {
+            PosesSpec::Udp(a) => {
+                let port = a.rsplit_once(':').map(|(h, p)| (h, p.parse::<u16>()));
+                match port {
+                    Some((h, Ok(_))) if !h.is_empty() => Ok(()),
+                    _ => Err(ControlError::invalid(
+                        "poses.udp",
+                        format!("must be HOST:PORT, e.g. \"0.0.0.0:9870\", got {a:?}"),
+                    )),
+                }
+            }
+            PosesSpec::Mcap(f) if f.trim().is_empty() => {
+                Err(ControlError::invalid("poses.mcap", "must name a file"))
+            }
+            PosesSpec::Mcap(_) => Ok(()),
+        }
+    }
+}
+
+impl RadioSpec {
+    /// Checks the value against the scenario's fish `addrs`.
+    pub fn validate(&self, addrs: &[u8]) -> Result<(), ControlError> {
+        match self {
+            RadioSpec::Shared(d) if d.trim().is_empty() => {
+                Err(ControlError::invalid("radio.shared", "must name a device"))
+            }
+            RadioSpec::Shared(_) => Ok(()),
+            RadioSpec::PerFish(ports) => {
+                for (i, p) in ports.iter().enumerate() {
+                    let f = format!("radio.per_fish[{i}]");
+                    if !addrs.contains(&p.address) {
+                        return Err(ControlError::invalid(
+                            format!("{f}.address"),
+                            format!(
+                                "fish {} is not one of the scenario's fish {addrs:?}",
+                                p.address
+                            ),
+                        ));
+                    }
+                    if ports[..i].iter().any(|q| q.address == p.address) {
+                        return Err(ControlError::invalid(
+                            format!("{f}.address"),
+                            format!("fish {} has two devices", p.address),
+                        ));
+                    }
+                    if p.device.trim().is_empty() {
+                        return Err(ControlError::invalid(
+                            format!("{f}.device"),
+                            "must name a device",
+                        ));
+                    }
+                }
+                if let Some(a) = addrs
+                    .iter()
+                    .find(|a| !ports.iter().any(|p| p.address == **a))
+                {
+                    return Err(ControlError::invalid(
+                        "radio.per_fish",
+                        format!("fish {a} has no device"),
+                    ));
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
 /// One experiment (module documentation).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -261,6 +379,12 @@ pub struct Scenario {
     pub timing: LoopSpec,
     /// The controller.
     pub controller: ControllerSpec,
+    /// Where the camera frames come from (`[poses]`, optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub poses: Option<PosesSpec>,
+    /// Which devices reach the fish (`[radio]`, optional).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub radio: Option<RadioSpec>,
 }
 
 /// A controller built from a scenario: one variant per controller, so that
@@ -438,6 +562,12 @@ impl Scenario {
             ControllerSpec::Formation(p) => p.validate("controller.formation", &self.arena, n)?,
             ControllerSpec::Obstacle(p) => p.validate("controller.obstacle", &self.members())?,
         }
+        if let Some(p) = &self.poses {
+            p.validate()?;
+        }
+        if let Some(r) = &self.radio {
+            r.validate(&addrs)?;
+        }
         Ok(())
     }
 
@@ -477,7 +607,15 @@ impl Scenario {
                 .map(|sp| line_col(text, sp.start))
                 .unwrap_or((0, 0));
             let msg = e.message().trim_end();
-            let reason = if msg.contains("wanted exactly 1 element") {
+            let table = e
+                .span()
+                .map(|sp| table_at(text, sp.start))
+                .unwrap_or_default();
+            let reason = if msg.contains("wanted exactly 1 element") && table == "poses" {
+                format!("[poses] holds exactly one of `udp` or `mcap`: {msg}")
+            } else if msg.contains("wanted exactly 1 element") && table == "radio" {
+                format!("[radio] holds exactly one of `shared` or `per_fish`: {msg}")
+            } else if msg.contains("wanted exactly 1 element") {
                 format!(
                     "[controller] holds exactly one controller table (goto, sequence, circle, formation or obstacle): {msg}"
                 )
@@ -521,6 +659,30 @@ impl Scenario {
     pub fn to_toml(&self) -> Result<String, ControlError> {
         toml::to_string(self).map_err(|e| ControlError::invalid("scenario", e))
     }
+}
+
+/// The first key of the table header (`[name...]`) the byte offset is
+/// under or on ("" before any header).
+fn table_at(text: &str, offset: usize) -> String {
+    let mut start = offset.min(text.len());
+    while start > 0 && !text.is_char_boundary(start) {
+        start -= 1;
+    }
+    let end = text[start..].find('\n').map_or(text.len(), |k| start + k);
+    text[..end]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| {
+            l.trim_start_matches('[')
+                .split(['.', ']'])
+                .next()
+                .unwrap_or("")
+                .trim()
+                .to_string()
+        })
+        .unwrap_or_default()
 }
 
 /// 1-based line and column of a byte offset.
@@ -628,6 +790,78 @@ heading = 3.14
         Scenario::from_toml_str(text, "s.toml")
             .unwrap_err()
             .to_string()
+    }
+
+    #[test]
+    fn poses_and_radio_tables_parse_round_trip_and_are_checked() {
+        let with = |extra: &str| format!("{GOTO}\n{extra}");
+        let s = Scenario::from_toml_str(
+            &with("[poses]\nudp = \"0.0.0.0:9870\"\n[radio]\nshared = \"/dev/ttyUSB0\"\n"),
+            "s.toml",
+        )
+        .unwrap();
+        assert_eq!(s.poses, Some(PosesSpec::Udp("0.0.0.0:9870".into())));
+        assert_eq!(s.radio, Some(RadioSpec::Shared("/dev/ttyUSB0".into())));
+        assert_eq!(
+            Scenario::from_toml_str(&s.to_toml().unwrap(), "s.toml").unwrap(),
+            s
+        );
+        let per = with(
+            "[poses]\nmcap = \"run.mcap\"\n[radio]\nper_fish = [{ address = 2, device = \"/dev/b\" }, { address = 1, device = \"/dev/a\" }]\n",
+        );
+        let s = Scenario::from_toml_str(&per, "s.toml").unwrap();
+        assert_eq!(s.poses, Some(PosesSpec::Mcap("run.mcap".into())));
+        let Some(RadioSpec::PerFish(ports)) = &s.radio else {
+            panic!("{:?}", s.radio)
+        };
+        assert_eq!(ports[1].device, "/dev/a");
+        assert_eq!(
+            Scenario::from_toml_str(&s.to_toml().unwrap(), "s.toml").unwrap(),
+            s
+        );
+        // Without the tables there are none (the CLI must be told).
+        let s = Scenario::from_toml_str(GOTO, "s.toml").unwrap();
+        assert!(s.poses.is_none() && s.radio.is_none());
+        // Errors name the table, the line and the problem.
+        let lines = GOTO.lines().count();
+        let e = err(&with("[poses]\nudp = \"h:1\"\nmcap = \"x\"\n"));
+        assert!(
+            e.contains("[poses] holds exactly one of `udp` or `mcap`"),
+            "{e}"
+        );
+        let e = err(&with("[radio]\nshared = \"/dev/a\"\nper_fish = []\n"));
+        assert!(e.contains("[radio] holds exactly one of"), "{e}");
+        let e = err(&with("[poses]\nudp = \"localhost\"\n"));
+        assert!(
+            e.contains("invalid `poses.udp`") && e.contains("HOST:PORT"),
+            "{e}"
+        );
+        let e = err(&with("[poses]\nudp = \"h:99999\"\n"));
+        assert!(e.contains("invalid `poses.udp`"), "{e}");
+        let e = err(&with("[poses]\ntcp = \"h:1\"\n"));
+        assert!(e.contains("tcp"), "{e}");
+        let e = err(&with("[radio]\nshared = \" \"\n"));
+        assert!(e.contains("invalid `radio.shared`"), "{e}");
+        let e = err(&with(
+            "[radio]\nper_fish = [{ address = 1, device = \"/dev/a\" }, { address = 3, device = \"/dev/c\" }]\n",
+        ));
+        assert!(
+            e.contains("radio.per_fish[1].address") && e.contains("not one of the scenario's fish"),
+            "{e}"
+        );
+        let e = err(&with(
+            "[radio]\nper_fish = [{ address = 1, device = \"/dev/a\" }]\n",
+        ));
+        assert!(e.contains("fish 2 has no device"), "{e}");
+        let e = err(&with(
+            "[radio]\nper_fish = [{ address = 1, device = \"/dev/a\" }, { address = 1, device = \"/dev/b\" }]\n",
+        ));
+        assert!(e.contains("fish 1 has two devices"), "{e}");
+        let e = err(&with(
+            "[radio]\nper_fish = [{ address = 1, device = \"/dev/a\", baud = 9600 }]\n",
+        ));
+        assert!(e.contains("baud"), "{e}");
+        assert!(e.starts_with(&format!("s.toml:{}:", lines + 3)), "{e}");
     }
 
     #[test]
