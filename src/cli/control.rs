@@ -264,6 +264,9 @@ pub fn run_control(a: ControlArgs) -> CliResult {
     rcfg.utilization = scenario.timing.utilization;
     let pose_in = pose_input(a.poses.as_deref(), &scenario, &a.scenario)?;
     let radio_in = radio_input(a.radio.as_deref(), &scenario, &a.scenario)?;
+    rcfg.relay_phase = scenario
+        .relay_phase(matches!(radio_in, RadioInput::Shared(_)))
+        .map_err(|e| usage(&a.scenario, e))?;
     if let Some(p) = &a.png {
         check_writable("--png", p)?;
     }

@@ -34,6 +34,41 @@ use crate::types::{Addressed, Command, Controller, Event, Frame, Progress, Telem
 /// (`shoal_sim2d::formation_run`).
 pub const HALF_WIDTH_M: f64 = 0.15;
 
+/// How the fish's PHASE frames reach their neighbours (eq. 4.9's coupling
+/// runs on the fish; this only says which way the frames travel).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PhaseLink {
+    /// The fish hear each other's PHASE broadcasts on the one shared radio
+    /// (the thesis's set-up): the host does nothing.
+    #[default]
+    Broadcast,
+    /// Each fish has its own radio to the host, which relays every PHASE
+    /// frame to the other fish's ports (`RadioConfig::relay_phase`).
+    Relayed,
+}
+
+impl PhaseLink {
+    /// Checks the choice against the radio: a shared radio already carries
+    /// the broadcasts (relaying would double every frame), fish on their own
+    /// ports hear nothing of each other without the relay. Returns whether
+    /// the host relays.
+    pub fn relay_on(self, radio_shared: bool, field: &str) -> Result<bool, ControlError> {
+        match (self, radio_shared) {
+            (PhaseLink::Broadcast, true) => Ok(false),
+            (PhaseLink::Relayed, false) => Ok(true),
+            (PhaseLink::Relayed, true) => Err(ControlError::invalid(
+                field,
+                "`relayed` needs one radio per fish: on a shared radio every fish hears the PHASE broadcasts, and relaying would send each frame twice",
+            )),
+            (PhaseLink::Broadcast, false) => Err(ControlError::invalid(
+                field,
+                "fish on their own radios do not hear each other's PHASE broadcasts: use `relayed`",
+            )),
+        }
+    }
+}
+
 /// The parameters of [`FormationSwim`] (scenario table
 /// `[controller.formation]`), section 4.3.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -61,6 +96,9 @@ pub struct FormationParams {
     /// Done after this long, s, (0, 36000]; none: only the far wall ends it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub duration: Option<f64>,
+    /// How the PHASE frames travel between the fish (read by the loop's
+    /// radio, not by the steering).
+    pub phase_link: PhaseLink,
 }
 
 impl Default for FormationParams {
@@ -75,6 +113,7 @@ impl Default for FormationParams {
             wall_margin: 0.3,
             nose: 0.16,
             duration: None,
+            phase_link: PhaseLink::Broadcast,
         }
     }
 }

@@ -31,7 +31,7 @@ pub mod types;
 
 pub use circle::{Circle, CircleMode, CircleParams, ClosedCircle, OpenCircle, Turn};
 pub use error::ControlError;
-pub use formation::{FormationParams, FormationSwim};
+pub use formation::{FormationParams, FormationSwim, PhaseLink};
 pub use goto::{GoTo, GoToLaw, GoToParams, GoToPhase, GoToTarget};
 pub use obstacle::{
     FishOutcome, ObstacleMember, ObstacleParams, ObstacleTask, TaskRole, TaskState, TaskSummary,

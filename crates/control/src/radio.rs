@@ -269,6 +269,12 @@ pub struct RadioConfig {
     /// The host's session: address, timers, retries, epoch. The default is
     /// host 0 with a random epoch ([`SessionConfig::with_random_epoch`]).
     pub session: SessionConfig,
+    /// Relay every PHASE frame a fish sends to the ports of the other fish
+    /// (fish on their own radios do not hear each other; the formation's
+    /// `phase_link = "relayed"`). Default off. The relayed bytes are
+    /// reserved in each port's budget (`fish_phase_hz` for every fish on
+    /// the other ports).
+    pub relay_phase: bool,
 }
 
 impl RadioConfig {
@@ -281,6 +287,7 @@ impl RadioConfig {
             fish_phase_hz: 4.0,
             burst: Duration::from_millis(200),
             session: SessionConfig::new(0, Mode::Host).with_random_epoch(),
+            relay_phase: false,
         }
     }
 
@@ -443,6 +450,7 @@ struct Port {
     budget: CommandBudget,
     bytes_sent: u64,
     frames_sent: u64,
+    phase_relayed: u64,
 }
 
 #[derive(Debug, Clone, Default)]
@@ -470,6 +478,8 @@ pub struct PortStats {
     pub frames_sent: u64,
     /// Frames the decoder dropped (corrupt, truncated ...).
     pub decoder_errors: u32,
+    /// PHASE frames of other ports' fish relayed onto this port.
+    pub phase_relayed: u64,
 }
 
 /// shoal-link's host side as the loop's [`Radio`].
@@ -488,6 +498,7 @@ pub struct LinkRadio {
     stop_resend: Vec<u8>,
     stop_frames: u32,
     buf: Vec<u8>,
+    relay_phase: bool,
 }
 
 impl LinkRadio {
@@ -545,6 +556,7 @@ impl LinkRadio {
         let mut fish = Vec::new();
         let mut entries = BTreeMap::new();
         let mut built = Vec::with_capacity(ports.len());
+        let total: usize = ports.iter().map(|p| p.1.len()).sum();
         for (k, (transport, list)) in ports.into_iter().enumerate() {
             if list.is_empty() {
                 return Err(ControlIoError::config(
@@ -582,7 +594,27 @@ impl LinkRadio {
                 );
                 fish.push(a);
             }
-            let b = config.command_budget(list.len())?;
+            let mut b = config.command_budget(list.len())?;
+            if config.relay_phase {
+                // The other ports' fish's PHASE frames come down this one.
+                let relayed = (total - list.len()) as f64
+                    * config.fish_phase_hz
+                    * wire_bytes(Message::Phase(Phase::default())) as f64;
+                b.fish_bytes_per_s += relayed;
+                b.command_bytes_per_s -= relayed;
+                b.gait_commands_per_s = b.command_bytes_per_s / gait_cost() as f64;
+                if b.command_bytes_per_s < gait_cost() as f64 {
+                    return Err(ControlIoError::config(
+                        "radio budget",
+                        format!(
+                            "port {k}: relaying the PHASE frames of {} fish at {} Hz leaves nothing for commands at {} baud",
+                            total - list.len(),
+                            config.fish_phase_hz,
+                            config.baud
+                        ),
+                    ));
+                }
+            }
             built.push(Port {
                 transport,
                 decoder: Decoder::new(),
@@ -598,6 +630,7 @@ impl LinkRadio {
                 budget: b,
                 bytes_sent: 0,
                 frames_sent: 0,
+                phase_relayed: 0,
             });
         }
         Ok(LinkRadio {
@@ -612,6 +645,7 @@ impl LinkRadio {
             stop_resend: Vec::new(),
             stop_frames: 0,
             buf: vec![0; 4096],
+            relay_phase: config.relay_phase,
         })
     }
 
@@ -631,6 +665,7 @@ impl LinkRadio {
                 bytes_sent: p.bytes_sent,
                 frames_sent: p.frames_sent,
                 decoder_errors: p.decoder.stats().errors(),
+                phase_relayed: p.phase_relayed,
             })
             .collect()
     }
@@ -829,13 +864,27 @@ impl LinkRadio {
         let n = p.transport.read(&mut self.buf, timeout)?;
         let now_ms = u64::try_from(self.start.elapsed().as_millis()).unwrap_or(u64::MAX);
         let mut app = Vec::new();
+        let mut relay = Vec::new();
         for &b in self.buf.get(..n).unwrap_or(&[]) {
-            if let Some(Ok(pkt)) = p.decoder.push(b)
-                && let Some(a) = p.session.receive(&pkt, now_ms)
-            {
-                app.push(a);
+            if let Some(Ok(pkt)) = p.decoder.push(b) {
+                if self.relay_phase
+                    && matches!(pkt.message, Message::Phase(_))
+                    && self
+                        .entries
+                        .get(&pkt.header.src)
+                        .is_some_and(|e| e.port == k)
+                {
+                    relay.push(pkt);
+                }
+                if let Some(a) = p.session.receive(&pkt, now_ms) {
+                    app.push(a);
+                }
             }
         }
+        self.relay(k, &relay)?;
+        let Some(p) = self.ports.get_mut(k) else {
+            return Ok(());
+        };
         let errors = p.decoder.stats().errors();
         p.session.set_heartbeat_fields(0, Voltage(0), errors);
         p.session.poll(now_ms);
@@ -866,6 +915,27 @@ impl LinkRadio {
             self.session_event(e);
         }
         self.flush(k)
+    }
+
+    /// Writes the PHASE frames `pkts` received on port `from` unchanged
+    /// (the fish's own header) to every other port, charging their budgets.
+    fn relay(&mut self, from: usize, pkts: &[Packet]) -> Result<(), ControlIoError> {
+        let mut wire = [0u8; MAX_WIRE];
+        for pkt in pkts {
+            let n = pkt.encode(&mut wire)?;
+            let bytes = wire.get(..n).unwrap_or(&[]);
+            for (k, port) in self.ports.iter_mut().enumerate() {
+                if k == from {
+                    continue;
+                }
+                port.transport.write_all(bytes)?;
+                port.bytes_sent += n as u64;
+                port.frames_sent += 1;
+                port.phase_relayed += 1;
+                port.bucket.tokens -= n as f64;
+            }
+        }
+        Ok(())
     }
 
     fn service_all(&mut self, timeout: Duration) -> Result<(), ControlIoError> {

@@ -567,8 +567,23 @@ impl Scenario {
         }
         if let Some(r) = &self.radio {
             r.validate(&addrs)?;
+            self.relay_phase(matches!(r, RadioSpec::Shared(_)))?;
         }
         Ok(())
+    }
+
+    /// Whether the loop's radio relays PHASE frames (the formation's
+    /// `phase_link = "relayed"`), for a radio that is one shared device
+    /// (`radio_shared`) or one device per fish; an error when the choice
+    /// cannot work on that radio ([`crate::PhaseLink::relay_on`]). False for every
+    /// other controller.
+    pub fn relay_phase(&self, radio_shared: bool) -> Result<bool, ControlError> {
+        match &self.controller {
+            ControllerSpec::Formation(p) => p
+                .phase_link
+                .relay_on(radio_shared, "controller.formation.phase_link"),
+            _ => Ok(false),
+        }
     }
 
     /// Builds the controller (validated first).

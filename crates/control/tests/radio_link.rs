@@ -413,3 +413,99 @@ fn bad_radio_settings_are_typed_errors() {
         Message::Stop
     );
 }
+
+/// Reads everything `end` receives within `wait` and decodes it.
+fn packets_seen(end: &mut dyn Transport, wait: Duration) -> Vec<shoal_link::Packet> {
+    let mut dec = Decoder::new();
+    let mut out = Vec::new();
+    let mut buf = [0u8; 512];
+    let deadline = Instant::now() + wait;
+    while Instant::now() < deadline {
+        let n = end.read(&mut buf, Duration::from_millis(5)).unwrap();
+        for &b in &buf[..n] {
+            if let Some(Ok(p)) = dec.push(b) {
+                out.push(p);
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn per_fish_radios_relay_phase_frames_only_when_told() {
+    // Fish 1 and 2 on their own ports (memory pairs; the fish ends are
+    // driven by hand). Fish 1 sends a PHASE broadcast: with `relay_phase`
+    // it comes out of fish 2's port with fish 1's header; without, not.
+    for relay in [true, false] {
+        let (h1, mut f1) = memory_pair();
+        let (h2, mut f2) = memory_pair();
+        let mut c = config();
+        c.relay_phase = relay;
+        let mut radio = LinkRadio::per_fish(
+            vec![
+                (1, Box::new(h1) as Box<dyn Transport>),
+                (2, Box::new(h2) as Box<dyn Transport>),
+            ],
+            c,
+        )
+        .unwrap();
+        let phase = shoal_link::Packet::new(
+            9,
+            1,
+            shoal_link::BROADCAST,
+            Message::Phase(shoal_link::Phase::default()),
+        );
+        f1.send_packet(&phase).unwrap();
+        for _ in 0..20 {
+            radio.poll(Duration::from_millis(2)).unwrap();
+        }
+        let seen: Vec<_> = packets_seen(&mut f2, Duration::from_millis(100))
+            .into_iter()
+            .filter(|p| matches!(p.message, Message::Phase(_)))
+            .collect();
+        let stats = radio.port_stats();
+        if relay {
+            assert_eq!(seen.len(), 1, "{seen:?}");
+            assert_eq!((seen[0].header.src, seen[0].header.seq), (1, 9));
+            assert_eq!((stats[0].phase_relayed, stats[1].phase_relayed), (0, 1));
+            // Fish 1's own port never gets its frame back.
+            assert!(
+                packets_seen(&mut f1, Duration::from_millis(50))
+                    .iter()
+                    .all(|p| !matches!(p.message, Message::Phase(_)))
+            );
+        } else {
+            assert!(seen.is_empty(), "{seen:?}");
+            assert_eq!(stats[1].phase_relayed, 0);
+        }
+    }
+    // The relayed frames are reserved in the budget.
+    let plain = LinkRadio::per_fish(
+        vec![
+            (1, Box::new(memory_pair().0) as Box<dyn Transport>),
+            (2, Box::new(memory_pair().0) as Box<dyn Transport>),
+            (3, Box::new(memory_pair().0) as Box<dyn Transport>),
+        ],
+        config(),
+    )
+    .unwrap();
+    let mut c = config();
+    c.relay_phase = true;
+    let relayed = LinkRadio::per_fish(
+        vec![
+            (1, Box::new(memory_pair().0) as Box<dyn Transport>),
+            (2, Box::new(memory_pair().0) as Box<dyn Transport>),
+            (3, Box::new(memory_pair().0) as Box<dyn Transport>),
+        ],
+        c.clone(),
+    )
+    .unwrap();
+    let (p, r) = (plain.port_stats()[0].budget, relayed.port_stats()[0].budget);
+    let phase_bytes =
+        shoal_link::Packet::new(0, 0, 0, Message::Phase(Default::default())).wire_len() as f64;
+    assert!(
+        (r.fish_bytes_per_s - p.fish_bytes_per_s - 2.0 * c.fish_phase_hz * phase_bytes).abs()
+            < 1e-9
+    );
+    assert!(r.command_bytes_per_s < p.command_bytes_per_s);
+}

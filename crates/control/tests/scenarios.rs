@@ -174,3 +174,43 @@ fn a_scenario_drives_its_controller() {
     let ev = c.take_events();
     assert_eq!(ev.iter().filter(|e| e.kind == "command").count(), 4);
 }
+
+#[test]
+fn the_formation_phase_link_must_suit_the_radio() {
+    let text = std::fs::read_to_string(path("formation.toml")).unwrap();
+    let per_fish = format!(
+        "[radio]\nper_fish = [{}]\n",
+        (1..=7)
+            .map(|a| format!("{{ address = {a}, device = \"/dev/f{a}\" }}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let with = |link: &str, radio: &str| {
+        let t = text.replace(
+            "[controller.formation]\n",
+            &format!("[controller.formation]\nphase_link = \"{link}\"\n"),
+        );
+        Scenario::from_toml_str(&format!("{t}\n{radio}"), "f.toml")
+    };
+    // The default: broadcast on a shared radio, nothing relayed.
+    let s = load("formation.toml");
+    assert!(!s.relay_phase(true).unwrap());
+    assert!(s.relay_phase(false).is_err());
+    let s = with("broadcast", "[radio]\nshared = \"/dev/r\"\n").unwrap();
+    assert!(!s.relay_phase(true).unwrap());
+    let s = with("relayed", &per_fish).unwrap();
+    assert!(s.relay_phase(false).unwrap());
+    let e = with("relayed", "[radio]\nshared = \"/dev/r\"\n")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("controller.formation.phase_link") && e.contains("twice"),
+        "{e}"
+    );
+    let e = with("broadcast", &per_fish).unwrap_err().to_string();
+    assert!(e.contains("do not hear each other"), "{e}");
+    let e = with("shouted", "").unwrap_err().to_string();
+    assert!(e.contains("shouted"), "{e}");
+    // Other controllers never relay.
+    assert!(!load("goto.toml").relay_phase(false).unwrap());
+}

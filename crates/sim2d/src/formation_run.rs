@@ -606,6 +606,8 @@ fn formation_controller(
         wall_margin: fs.wall_margin,
         nose: NOSE_M,
         duration: None,
+        // The simulated fish share one radio channel and hear each other.
+        phase_link: shoal_control::PhaseLink::Broadcast,
     };
     let arena = shoal_control::Arena {
         length: tank.length,
