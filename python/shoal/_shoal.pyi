@@ -418,7 +418,7 @@ class FishController:
 
 # ---- control (the host's controllers, sections 2.2, 3.3, 4.3, 6.3) ----
 import os
-from typing import Union
+from typing import Sequence, Union
 
 @final
 class ControlScenario:
@@ -448,6 +448,31 @@ class ControlController:
 
 def control_run(
     scenario: ControlScenario,
+    poses: str,
+    radio: Optional[str] = None,
+    log: Optional[Union[str, os.PathLike[str]]] = None,
+    duration: Optional[float] = None,
+) -> str: ...
+
+@final
+class ControlSetup:
+    def __new__(
+        cls, fish: Sequence[int], rate_hz: float = 25.0, baud: int = 115200, utilization: float = 0.8
+    ) -> ControlSetup: ...
+    @property
+    def addresses(self) -> List[int]: ...
+    @property
+    def rate_hz(self) -> float: ...
+    @property
+    def baud(self) -> int: ...
+    @property
+    def utilization(self) -> float: ...
+
+def control_run_python(
+    setup: ControlSetup,
+    step: Callable[..., Any],
+    events: Optional[Callable[[], Any]],
+    summary: Optional[Callable[[], Any]],
     poses: str,
     radio: Optional[str] = None,
     log: Optional[Union[str, os.PathLike[str]]] = None,

@@ -71,7 +71,7 @@ def test_every_shipped_scenario_loads_and_builds(path: Path) -> None:
 
 
 def test_the_module_exports() -> None:
-    assert control.__all__ == ["Controller", "Scenario", "run"]
+    assert control.__all__ == ["Controller", "PyController", "Scenario", "Setup", "run"]
     assert "Scenario.load" in (control.__doc__ or "")
 
 
@@ -433,3 +433,439 @@ def test_run_rejects_bad_settings_before_anything_moves() -> None:
             control.run(sc, poses=f"udp://127.0.0.1:{busy.getsockname()[1]}")
     finally:
         busy.close()
+
+
+# ---- a host controller written in Python (run with controller=) ---------
+
+from shoal.control import PyController, Setup  # noqa: E402
+
+
+def protocol_grid(nu: float, x: float) -> Dict[str, float]:
+    """nu and X rounded to the radio's units (1 mHz, 1e-4 rad), so that the
+    fish's dequantized command equals what the controller sent."""
+    return {"nu": round(nu, 3), "x": round(x, 4)}
+
+
+class GoToPy(PyController):
+    """A go-to written in Python: each fish steers at `nu` toward its
+    target, X = clamp(-gain * bearing error, +-1) (X > 0 turns right),
+    STOP within `tolerance`. `switch` maps a step index to new targets;
+    `done_at` ends the run at that step. Records what it got and sent."""
+
+    def __init__(
+        self,
+        targets: Dict[int, tuple],
+        nu: float = 1.25,
+        gain: float = 1.5,
+        tolerance: float = 0.1,
+        switch: Optional[Dict[int, Dict[int, tuple]]] = None,
+        done_at: Optional[int] = None,
+    ) -> None:
+        self.targets = dict(targets)
+        self.nu, self.gain, self.tolerance = nu, gain, tolerance
+        self.switch = switch or {}
+        self.done_at = done_at
+        self.calls = 0
+        self.frames: List[Dict[str, Any]] = []
+        self.links: List[List[Dict[str, Any]]] = []
+        self.sent: List[List[Dict[str, Any]]] = []
+        self._events: List[Dict[str, Any]] = []
+
+    def step(self, frame: Dict[str, Any], link: List[Dict[str, Any]]) -> Any:
+        k = self.calls
+        self.calls += 1
+        if k in self.switch:
+            self.targets.update(self.switch[k])
+            self._events.append({"kind": "target", "text": f"new targets at step {k}"})
+        self.frames.append(frame)
+        self.links.append(link)
+        cmds = []
+        for f in frame["fish"]:
+            tx, ty = self.targets[f["id"]]
+            dx, dy = tx - f["x"], ty - f["y"]
+            if math.hypot(dx, dy) <= self.tolerance:
+                cmds.append({"fish": f["id"], "type": "stop"})
+                continue
+            err = math.atan2(dy, dx) - f["heading"]
+            err = (err + math.pi) % (2 * math.pi) - math.pi
+            x = max(-1.0, min(1.0, -self.gain * err))
+            cmds.append({"fish": f["id"], "type": "gait", **protocol_grid(self.nu, x)})
+        self.sent.append(cmds)
+        if self.done_at is not None and k >= self.done_at:
+            return cmds, True
+        return cmds
+
+    def events(self) -> List[Dict[str, Any]]:
+        out, self._events = self._events, []
+        return out
+
+    def summary(self) -> Any:
+        return {"calls": self.calls, "targets": {str(k): list(v) for k, v in self.targets.items()}}
+
+
+LEFT = (2.2, 1.4)  # from (0.4, 0.5) facing +x: to the fish's left, X < 0
+RIGHT = (2.2, 0.1)  # to its right, X > 0
+
+
+def swam(peers: "Peers", cmd: Dict[str, Any]) -> bool:
+    return ("swim", cmd["nu"], cmd["x"]) in peers.seen
+
+
+def test_a_python_controller_drives_a_fish_over_a_pseudo_terminal(tmp_path: Path) -> None:
+    peers = Peers(robot=True)
+    log = tmp_path / "py.mcap"
+    ctl = GoToPy({1: LEFT}, switch={15: {1: RIGHT}})
+    try:
+        r = control.run(
+            Setup([1]), controller=ctl, poses=f"udp://127.0.0.1:{peers.port}", radio=peers.tty, log=log, duration=1.5
+        )
+    finally:
+        peers.close()
+    first, second = ctl.sent[0][0], ctl.sent[-1][0]
+    assert first["x"] < 0.0 < second["x"], (first, second)
+    # Both commands reached the fish exactly (nu and X as Python sent them),
+    # and the run ended with STOP, acknowledged.
+    assert swam(peers, first) and swam(peers, second), sorted(set(peers.seen))
+    assert peers.seen[-1][0] == "idle"
+    lp = r["loop"]
+    assert lp["controller_name"] == "python" and lp["end"] == "max_duration"
+    assert lp["stop"]["acknowledged"] == [1] and lp["stop"]["unacknowledged"] == []
+    assert lp["frames"] == ctl.calls >= 20 and lp["commands"] == ctl.calls
+    assert lp["controller_events"] == 1
+    # The frames and the link as dicts; the link says the commands were accepted.
+    f = ctl.frames[0]
+    assert set(f) == {"t_us", "fish", "obstacle"} and f["obstacle"] is None
+    assert f["fish"] == [{"id": 1, "x": 0.4, "y": 0.5, "heading": 0.0, "speed": 0.0}]
+    assert [set(l[0]) for l in ctl.links[:1]] == [{"fish", "link_up", "last_command_accepted", "safe"}]
+    assert ctl.links[-1][0]["fish"] == 1 and ctl.links[-1][0]["last_command_accepted"] is True
+    # summary() is the report's controller; the cost is per step.
+    assert r["controller"] == ctl.summary()
+    assert r["python_cost"]["total"]["count"] == ctl.calls
+    # The event is in the log.
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_link import read_mcap
+
+    messages, _ = read_mcap(log)
+    events = [json.loads(m.data) for _, ch, m in messages if ch.topic == "/control/events"]
+    assert [e["kind"] for e in events] == ["target"], events
+
+
+def test_done_ends_the_run_with_every_fish_stopped() -> None:
+    peers = Peers(robot=True)
+    ctl = GoToPy({1: LEFT}, done_at=10)
+    t = time.monotonic()
+    try:
+        r = control.run(Setup([1]), controller=ctl, poses=f"udp://127.0.0.1:{peers.port}", radio=peers.tty, duration=30.0)
+        elapsed = time.monotonic() - t
+    finally:
+        peers.close()
+    assert ctl.calls == 11 and elapsed < 5.0, (ctl.calls, elapsed)
+    lp = r["loop"]
+    assert lp["end"] == "done" and lp["stop"]["acknowledged"] == [1]
+    assert swam(peers, ctl.sent[-1][0]) and peers.seen[-1][0] == "idle"
+
+
+class Boom(Exception):
+    pass
+
+
+class Failing(GoToPy):
+    """GoToPy whose step `at` misbehaves: raises, or returns `value`."""
+
+    def __init__(self, at: int, value: Any = None, raises: bool = False) -> None:
+        super().__init__({1: LEFT})
+        self.at, self.value, self.raises = at, value, raises
+
+    def step(self, frame: Dict[str, Any], link: List[Dict[str, Any]]) -> Any:
+        if self.calls == self.at:
+            self.calls += 1
+            if self.raises:
+                raise Boom(f"boom at t_us {frame['t_us']}")
+            return self.value
+        return super().step(frame, link)
+
+
+def test_an_exception_in_step_stops_every_fish_and_is_raised_again(tmp_path: Path) -> None:
+    peers = Peers(robot=True)
+    log = tmp_path / "boom.mcap"
+    ctl = Failing(at=12, raises=True)
+    try:
+        with pytest.raises(Boom, match="boom at t_us") as info:
+            control.run(
+                Setup([1]), controller=ctl, poses=f"udp://127.0.0.1:{peers.port}", radio=peers.tty, log=log, duration=30.0
+            )
+    finally:
+        peers.close()
+    # The step is never called again; the fish swam, then got STOP.
+    assert ctl.calls == 13
+    assert swam(peers, ctl.sent[-1][0]) and peers.seen[-1][0] == "idle"
+    # The same exception, its traceback through Failing.step kept.
+    import traceback
+
+    frames = traceback.extract_tb(info.value.__traceback__)
+    assert [f.name for f in frames][-1] == "step" and frames[-1].filename == __file__, frames
+    assert "raise Boom" in (frames[-1].line or "")
+    if sys.version_info >= (3, 11):
+        (note,) = info.value.__notes__
+        assert "step() of step 12 (frame t_us" in note and "acknowledged by [1], not by []" in note, note
+    # The log is closed and readable, with the failure and the stop in it.
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_link import read_mcap
+
+    messages, _ = read_mcap(log)
+    events = [json.loads(m.data) for _, ch, m in messages if ch.topic == "/control/events"]
+    assert [e["kind"] for e in events] == ["python_error"] and "Boom" in events[0]["text"], events
+    report = [json.loads(m.data) for _, ch, m in messages if ch.topic == "/control/report"]
+    assert report[0]["end"] == "stopped" and report[0]["stop"]["acknowledged"] == [1]
+
+
+GAIT = {"fish": 1, "type": "gait", "nu": 1.0, "x": 0.0}
+BAD_RETURNS = [
+    (None, r"`step\(\)`: must return a list of command dicts or a \(list, bool\) tuple, got NoneType"),
+    (GAIT, r"`step\(\)`: must return a list .* got dict"),
+    ((GAIT,), r"`step\(\)`: must return a list .* got tuple"),
+    ([GAIT], None),  # a good step: the control case
+    ([{**GAIT, "fish": 9}], r"`commands\[0\]\.fish`: fish 9 is not one of the setup's fish \[1\]"),
+    ([{**GAIT, "fish": "1"}], r"`commands\[0\]\.fish`: must be an integer, got str"),
+    ([{**GAIT, "nu": float("nan")}], r"`commands\[0\]\.nu`: must be in \[0\.5, 3\] Hz, got NaN"),
+    ([{**GAIT, "nu": 0.0}], r"`commands\[0\]\.nu`: must be in \[0\.5, 3\] Hz, got 0"),
+    ([{**GAIT, "x": float("inf")}], r"`commands\[0\]\.x`: must be in \[-1, 1\] rad, got inf"),
+    ([{**GAIT, "x": 1.5}], r"`commands\[0\]\.x`: must be in \[-1, 1\] rad, got 1\.5"),
+    ([{**GAIT, "nu": "fast"}], r"`commands\[0\]\.nu`: must be a number, got str"),
+    ([{**GAIT, "nu": True}], r"`commands\[0\]\.nu`: must be a number, got bool"),
+    ([{"fish": 1, "type": "gait", "nu": 1.0}], r"`commands\[0\]\.x`: is missing"),
+    ([{"type": "stop"}], r"`commands\[0\]\.fish`: is missing"),
+    ([{"fish": 1}], r"`commands\[0\]\.type`: is missing"),
+    ([{**GAIT, "type": "swim"}], r"`commands\[0\]\.type`: must be \"gait\" or \"stop\", got 'swim'"),
+    ([{**GAIT, "speed": 1.0}], r"`commands\[0\]`: unknown key 'speed'"),
+    ([{"fish": 1, "type": "stop", "nu": 1.0}], r"`commands\[0\]\.nu`: a stop command takes no"),
+    ([GAIT, {"fish": 1, "type": "stop"}], r"`commands\[1\]\.fish`: fish 1 has a second command"),
+    ([1], r"`commands\[0\]`: must be a command dict, got int"),
+    (([GAIT], 1), r"`step\(\)\[1\]`: the done flag must be a bool, got int"),
+]
+
+
+@pytest.mark.parametrize("value,msg", BAD_RETURNS, ids=[str(i) for i in range(len(BAD_RETURNS))])
+def test_bad_return_values_stop_the_run_with_a_parameter_error(value: Any, msg: Optional[str]) -> None:
+    peers = Peers(robot=False)
+    ctl = Failing(at=3, value=value)
+    try:
+        if msg is None:
+            r = control.run(Setup([1]), controller=ctl, poses=f"udp://127.0.0.1:{peers.port}", duration=0.4)
+            assert r["loop"]["end"] == "max_duration" and ctl.calls > 4
+            return
+        with pytest.raises(ParameterError, match=msg) as info:
+            control.run(Setup([1]), controller=ctl, poses=f"udp://127.0.0.1:{peers.port}", duration=30.0)
+    finally:
+        peers.close()
+    text = str(info.value)
+    assert text.startswith("Python controller, step 3 (frame t_us "), text
+    assert text.endswith("the run was stopped and every fish was sent STOP (acknowledged by [1], not by [])"), text
+    assert ctl.calls == 4  # never called again
+
+
+def test_a_bad_return_value_stops_a_real_fish() -> None:
+    peers = Peers(robot=True)
+    ctl = Failing(at=10, value=[{**GAIT, "nu": float("nan")}])
+    try:
+        with pytest.raises(ParameterError, match=r"step 10 .*`commands\[0\]\.nu`"):
+            control.run(Setup([1]), controller=ctl, poses=f"udp://127.0.0.1:{peers.port}", radio=peers.tty)
+    finally:
+        peers.close()
+    assert swam(peers, ctl.sent[-1][0]) and peers.seen[-1][0] == "idle"
+
+
+class Plain:
+    """A controller that does not subclass PyController (duck typing)."""
+
+    def __init__(self, ev: Any = None, summary: Any = None, summary_raises: bool = False) -> None:
+        self.calls = 0
+        self.ev, self.sm, self.summary_raises = ev, summary, summary_raises
+
+    def step(self, frame: Dict[str, Any], link: List[Dict[str, Any]]) -> Any:
+        self.calls += 1
+        return [{"fish": 1, "type": "stop"}]
+
+    def events(self) -> Any:
+        return self.ev if self.ev is not None else []
+
+    def summary(self) -> Any:
+        if self.summary_raises:
+            raise Boom("summary failed")
+        return self.sm
+
+
+def test_events_and_summaries_are_checked() -> None:
+    peers = Peers(robot=False)
+    url = f"udp://127.0.0.1:{peers.port}"
+    try:
+        r = control.run(Setup([1]), controller=Plain([], {"ok": [1, 2.5]}), poses=url, duration=0.3)
+        assert r["controller"] == {"ok": [1, 2.5]} and r["loop"]["controller_events"] == 0
+        ev = [{"kind": "note", "fish": 1, "text": "t", "t_us": 5}, {"kind": "other", "fish": None}]
+        ctl = Plain(ev)
+        r = control.run(Setup([1]), controller=ctl, poses=url, duration=0.3)
+        assert r["loop"]["controller_events"] == 2 * ctl.calls and r["controller"] is None
+        for bad, msg in [
+            ({"kind": "x"}, r"`events\(\)`: must return a list of event dicts, got dict"),
+            ([{"text": "no kind"}], r"`events\(\)\[0\]\.kind`: is missing"),
+            ([{"kind": ""}], r"`events\(\)\[0\]\.kind`: must be a non-empty str"),
+            ([{"kind": "k", "fish": 7}], r"`events\(\)\[0\]\.fish`: fish 7 is not one of the setup's fish"),
+            ([{"kind": "k", "t_us": -1}], r"`events\(\)\[0\]\.t_us`: must be an integer >= 0"),
+            ([{"kind": "k", "level": 1}], r"`events\(\)\[0\]`: unknown key 'level'"),
+        ]:
+            with pytest.raises(ParameterError, match=msg):
+                control.run(Setup([1]), controller=Plain(bad), poses=url, duration=5.0)
+        with pytest.raises(ParameterError, match=r"`summary\(\)`: must return a JSON-serialisable object"):
+            control.run(Setup([1]), controller=Plain(summary={"x": float("nan")}), poses=url, duration=0.2)
+        with pytest.raises(ParameterError, match=r"`summary\(\)`"):
+            control.run(Setup([1]), controller=Plain(summary=object()), poses=url, duration=0.2)
+        with pytest.raises(Boom, match="summary failed"):
+            control.run(Setup([1]), controller=Plain(summary_raises=True), poses=url, duration=0.2)
+    finally:
+        peers.close()
+
+
+def test_ctrl_c_stops_a_python_controller_run_and_every_fish() -> None:
+    peers = Peers(robot=True)
+    ctl = GoToPy({1: LEFT})
+    timer = threading.Timer(0.8, _thread.interrupt_main)
+    timer.start()
+    t = time.monotonic()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            control.run(Setup([1]), controller=ctl, poses=f"udp://127.0.0.1:{peers.port}", radio=peers.tty)
+        assert time.monotonic() - t < 3.0
+    finally:
+        timer.cancel()
+        peers.close()
+    assert ctl.calls >= 10
+    assert swam(peers, ctl.sent[-1][0]) and peers.seen[-1][0] == "idle"
+
+
+def test_setup_and_the_ways_run_cannot_be_misused() -> None:
+    s = Setup([3, 1, 2], rate_hz=20.0, baud=57600, utilization=0.5)
+    assert (s.addresses, s.rate_hz, s.baud, s.utilization) == ([3, 1, 2], 20.0, 57600, 0.5)
+    assert repr(s) == "Setup(fish=[3, 1, 2], rate_hz=20, baud=57600, utilization=0.5)"
+    assert Setup((1,)).rate_hz == 25.0 and Setup([1]).baud == 115200
+    for kwargs, msg in [
+        ({"fish": []}, r"invalid `fish`: needs 1..=254"),
+        ({"fish": [0]}, r"invalid `fish\[0\]`: .* 1..=254, got 0"),
+        ({"fish": [1, 255]}, r"invalid `fish\[1\]`"),
+        ({"fish": [1, 2, 1]}, r"invalid `fish\[2\]`: fish 1 appears twice"),
+        ({"fish": [1], "rate_hz": 0.0}, r"invalid `rate_hz`"),
+        ({"fish": [1], "rate_hz": 0.05}, r"invalid `rate_hz`: must be in \[0.1, 1000\]"),
+        ({"fish": [1], "rate_hz": float("nan")}, r"invalid `rate_hz`"),
+        ({"fish": [1], "baud": 100}, r"invalid `baud`: must be in 1200..=10000000, got 100"),
+        ({"fish": [1], "utilization": 1.5}, r"invalid `utilization`"),
+        ({"fish": list(range(1, 15)), "baud": 1200}, r"invalid `baud`: .* commands per second per fish to 14 fish"),
+    ]:
+        with pytest.raises(ParameterError, match=msg):
+            Setup(**kwargs)
+    url = "udp://127.0.0.1:0"
+    sc = Scenario.from_toml(ONE_FISH)
+    assert sc.addresses == [1]  # a list of ints, not bytes
+    with pytest.raises(ParameterError, match="a Setup has no controller"):
+        control.run(Setup([1]), poses=url)
+    with pytest.raises(ParameterError, match=r"\[controller\.goto\] table would go unused"):
+        control.run(sc, controller=GoToPy({1: LEFT}), poses=url)
+    with pytest.raises(ParameterError, match="controller table would go unused"):
+        control.run(SCENARIOS / "goto.toml", controller=GoToPy({1: LEFT}), poses=url)
+    with pytest.raises(ParameterError, match="takes a Python controller"):
+        control.run(Setup([1]), controller=sc.controller(), poses=url)
+    with pytest.raises(ParameterError, match=r"\(object\) has no step\(frame, link\) method"):
+        control.run(Setup([1]), controller=object(), poses=url)
+    bad = Plain()
+    bad.events = 3  # type: ignore[assignment,method-assign]
+    with pytest.raises(ParameterError, match="`events` must be a method"):
+        control.run(Setup([1]), controller=bad, poses=url)
+    with pytest.raises(TypeError):
+        PyController()  # type: ignore[abstract]
+    # Settings are checked as for a Rust controller, before anything moves.
+    with pytest.raises(ParameterError, match="udp://HOST:PORT or mcap:FILE"):
+        control.run(Setup([1]), controller=GoToPy({1: LEFT}), poses="tcp://x:1")
+    with pytest.raises(ParameterError, match="duration"):
+        control.run(Setup([1]), controller=GoToPy({1: LEFT}), poses=url, duration=0.0)
+
+
+class Feed:
+    """A 25 Hz UDP pose feed of `ids` standing in a row, from a thread."""
+
+    def __init__(self, ids: List[int]) -> None:
+        self.port = free_udp_port()
+        self.ids = ids
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        k = 0
+        while not self.stop.is_set():
+            fishes = [{"id": i, "x": 0.4, "y": 0.1 + 0.12 * n, "heading": 0.0} for n, i in enumerate(self.ids)]
+            s.sendto(json.dumps({"t_us": k * FRAME_US, "fish": fishes}).encode(), ("127.0.0.1", self.port))
+            k += 1
+            time.sleep(FRAME_US * 1e-6)
+        s.close()
+
+    def close(self) -> None:
+        self.stop.set()
+        self.thread.join()
+
+
+def test_the_cost_of_a_python_controller_in_the_loop() -> None:
+    ids = [1, 2, 3, 4, 5]
+    feed = Feed(ids)
+    ctl = GoToPy({i: LEFT for i in ids})
+    try:
+        r = control.run(Setup(ids), controller=ctl, poses=f"udp://127.0.0.1:{feed.port}", duration=1.0)
+    finally:
+        feed.close()
+    cost = r["python_cost"]
+    parts = ["gil_wait", "to_python", "python", "from_python"]
+    assert all(cost[p]["count"] == ctl.calls == r["loop"]["frames"] for p in parts + ["total"])
+    # The parts add up to the whole step (per step, hence in the mean).
+    assert sum(cost[p]["mean_us"] for p in parts) == pytest.approx(cost["total"]["mean_us"], rel=1e-6)
+    assert 0.0 < cost["total"]["p50_us"] <= cost["total"]["p99_us"] <= cost["total"]["max_us"]
+    # The loop's own measurement of the same step (whole µs) agrees.
+    assert r["loop"]["controller_cost"]["p50_us"] >= int(cost["total"]["p50_us"]) - 1
+    print(
+        "\nPython go-to, 5 fish, per step: "
+        + ", ".join(f"{p} p50 {cost[p]['p50_us']:.1f} / p99 {cost[p]['p99_us']:.1f} us" for p in parts + ["total"])
+    )
+
+
+def load_example(name: str) -> Any:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location(name, ROOT / "python" / "examples" / f"{name}.py")
+    assert spec is not None and spec.loader is not None
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_the_example_waypoint_controller(capsys: Any) -> None:
+    ex = load_example("py_controller")
+    feed = Feed([1, 2])  # fish 1 at (0.4, 0.1), fish 2 at (0.4, 0.22), facing +x
+    url = f"udp://127.0.0.1:{feed.port}"
+    try:
+        # The command line, dry: it runs and prints its summary.
+        assert ex.main(["--fish", "1,2", "--poses", url, "--duration", "0.5"]) == 0
+        out = capsys.readouterr().out
+        assert "ended: max_duration" in out and "fish 2: 0 of 4 waypoints" in out, out
+        # A fish at (0.4, 1.0) facing +x, its first waypoint (0.4, 0.1) 0.9 m
+        # away on its right (-y): cruise nu, X > 0 (turn right), clamped to 1.
+        ctl = ex.Waypoints([1, 2], [(0.4, 0.1), (2.0, 1.5)])
+        cmds, done = ctl.step(
+            {"t_us": 0, "fish": [{"id": 1, "x": 0.4, "y": 1.0, "heading": 0.0, "speed": 0.0}], "obstacle": None}, []
+        )
+        assert cmds == [{"fish": 1, "type": "gait", "nu": 1.5, "x": 1.0}] and not done, cmds
+        # One waypoint under both fish: both reach it at once, and the run ends.
+        ctl = ex.Waypoints([1, 2], [(0.4, 0.16)], tolerance=0.1)
+        r = control.run(Setup([1, 2]), controller=ctl, poses=url, duration=10.0)
+    finally:
+        feed.close()
+    assert r["loop"]["end"] == "done" and r["loop"]["controller_events"] == 4
+    assert r["controller"]["fish"] == [{"fish": 1, "reached": 1, "done": True}, {"fish": 2, "reached": 1, "done": True}]
+    with pytest.raises(ValueError, match="slow_nu"):
+        ex.Waypoints([1], nu=4.0)
