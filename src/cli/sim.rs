@@ -1,31 +1,87 @@
 //! `shoal sim`: the simulated tank (crate `shoal-sim2d`).
 
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use shoal_sim2d::scenario::ObstacleScenario;
+use shoal_sim2d::serve::{RadioLayout, ServeConfig, ServeSummary, Server};
 use shoal_sim2d::{FormationScenario, Kind, Monitor, RunOutput, Scenario};
 
 use super::{CliError, CliResult};
 
+/// How the served fish share the radio (`--radio`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum RadioArg {
+    /// One pseudo-terminal for every fish (addressed frames).
+    Shared,
+    /// One pseudo-terminal per fish.
+    PerFish,
+}
+
 /// Arguments of `shoal sim`.
 #[derive(Debug, clap::Args)]
+#[command(after_long_help = SERVE_HELP)]
 pub struct SimArgs {
     /// `swim`, `turn`, `obstacle`, `formation`, `default` (the `cargo run`
-    /// demo), or a scenario file (`.toml`).
-    pub target: String,
+    /// demo), or a scenario file (`.toml`). Not with `--serve`.
+    #[arg(required_unless_present = "serve", conflicts_with = "serve")]
+    pub target: Option<String>,
+    /// Software in the loop: serve a shoal-control scenario file (the one
+    /// `shoal control` reads) as the pool: the tank paced to the wall clock,
+    /// every fish's on-board program behind pseudo-terminals (at the
+    /// scenario's baud rate) and the overhead camera as UDP pose datagrams
+    /// to `--poses-to`, until SIGINT/SIGTERM or `--duration`. Takes
+    /// `--poses-to`, `--radio`, `--obstacle`, `--seed`,
+    /// `--duration`, `--dt`, `--json`, `--mcap`, `--png`, `--ready`,
+    /// `--link`, `--link-dir`; any other option is an error.
+    #[arg(long, value_name = "SCENARIO")]
+    pub serve: Option<String>,
+    /// Where the served camera's datagrams go: `udp://HOST:PORT` (the
+    /// address `shoal control --poses` binds). Default: the scenario's
+    /// `[poses] udp` (0.0.0.0 sent to as 127.0.0.1). `--serve` only.
+    #[arg(long, value_name = "udp://HOST:PORT", requires = "serve")]
+    pub poses_to: Option<String>,
+    /// The served radio: one pty shared by every fish, or one per fish.
+    /// Default: the kind of the scenario's `[radio]` (`shared` or
+    /// `per_fish`), else shared. `--serve` only.
+    #[arg(long, value_enum, requires = "serve")]
+    pub radio: Option<RadioArg>,
+    /// Also write the first line's JSON (the ptys, the `--radio` argument
+    /// for `shoal control`) to this file once the tank is ready.
+    /// `--serve` only.
+    #[arg(long, value_name = "FILE", requires = "serve")]
+    pub ready: Option<String>,
+    /// A symlink at this path to the shared radio's pty (replaced if it is
+    /// a symlink; removed at the end), so that `shoal control --radio PATH`
+    /// can stay the same from run to run. `--serve` with the shared radio
+    /// only.
+    #[arg(
+        long,
+        value_name = "PATH",
+        requires = "serve",
+        conflicts_with = "link_dir"
+    )]
+    pub link: Option<String>,
+    /// Symlinks DIR/fish-ADDR to each fish's pty. `--serve --radio
+    /// per-fish` only.
+    #[arg(long, value_name = "DIR", requires = "serve")]
+    pub link_dir: Option<String>,
     /// Frequency nu, Hz (swim, turn: default 2.5; formation: 1.0).
     #[arg(long)]
     pub freq: Option<f64>,
     /// Offset X, rad (> 0 turns right) (swim, turn; default 0).
     #[arg(long)]
     pub offset: Option<f64>,
-    /// Duration, s (swim, turn, formation; default 20).
+    /// Duration, s (swim, turn, formation; default 20; `--serve`: wall
+    /// clock, default until SIGINT/SIGTERM).
     #[arg(long)]
     pub duration: Option<f64>,
     /// Number of fish (obstacle; default 5).
     #[arg(long)]
     pub fish: Option<usize>,
-    /// Obstacle 1, 2 or 3 (1.6, 2.0, 2.5 kg) (obstacle; default 1).
+    /// Obstacle 1, 2 or 3 (1.6, 2.0, 2.5 kg) (obstacle, and `--serve` of
+    /// an obstacle scenario; default 1).
     #[arg(long)]
     pub obstacle: Option<u8>,
     /// Number of tasks (obstacle; default 100).
@@ -56,16 +112,18 @@ pub struct SimArgs {
     /// thesis tank, where the run ends at the far wall).
     #[arg(long)]
     pub tank_length: Option<f64>,
-    /// Master seed.
+    /// Master seed (`--serve`: the camera's noise; default 1).
     #[arg(long)]
     pub seed: Option<u64>,
-    /// Physics step, s.
+    /// Physics step, s (`--serve`: default 0.002).
     #[arg(long)]
     pub dt: Option<f64>,
-    /// Print the summary as JSON.
+    /// Print the summary as JSON (`--serve`: the first line, the ptys, and
+    /// the last, the summary, are JSON objects).
     #[arg(long)]
     pub json: bool,
-    /// Write the MCAP log here.
+    /// Write the MCAP log here (`--serve`: the true poses, the camera and
+    /// the host's commands, written at the end).
     #[arg(long)]
     pub mcap: Option<String>,
     /// Write the PNG render here.
@@ -116,20 +174,27 @@ const DURATION: f64 = 20.0;
 
 /// The targets that read each option; an option given to any other target
 /// is an error rather than silently ignored. `file` stands for a scenario
-/// file (`.toml`), whose options live in the file except these overrides.
+/// file (`.toml`), whose options live in the file except these overrides;
+/// `serve` for `--serve FILE`. (clap's `requires = "serve"` on the options
+/// only `--serve` reads does not fire when a positional target is given,
+/// because the target conflicts with `--serve`; so they are listed here
+/// too.)
 fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
     const SINGLE: &[&str] = &["swim", "turn"];
     const MOVING: &[&str] = &["swim", "turn", "formation"];
+    const TIMED: &[&str] = &["swim", "turn", "formation", "serve"];
     const OBSTACLE: &[&str] = &["obstacle"];
+    const OBSTACLE_NUMBER: &[&str] = &["obstacle", "serve"];
     const FORMATION: &[&str] = &["formation"];
-    const RUNS: &[&str] = &["swim", "turn", "obstacle", "formation", "file"];
+    const RUNS: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "serve"];
     const EVERY: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "default"];
+    const SERVE: &[&str] = &["serve"];
     [
         (a.freq.is_some(), "freq", MOVING),
         (a.offset.is_some(), "offset", SINGLE),
-        (a.duration.is_some(), "duration", MOVING),
+        (a.duration.is_some(), "duration", TIMED),
         (a.fish.is_some(), "fish", OBSTACLE),
-        (a.obstacle.is_some(), "obstacle", OBSTACLE),
+        (a.obstacle.is_some(), "obstacle", OBSTACLE_NUMBER),
         (a.tasks.is_some(), "tasks", OBSTACLE),
         (a.diamond.is_some(), "diamond", FORMATION),
         (a.gamma.is_some(), "gamma", FORMATION),
@@ -146,6 +211,11 @@ fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
         (a.png.is_some(), "png", RUNS),
         (a.realtime, "realtime", EVERY),
         (a.quiet, "quiet", EVERY),
+        (a.poses_to.is_some(), "poses-to", SERVE),
+        (a.radio.is_some(), "radio", SERVE),
+        (a.ready.is_some(), "ready", SERVE),
+        (a.link.is_some(), "link", SERVE),
+        (a.link_dir.is_some(), "link-dir", SERVE),
     ]
     .into_iter()
     .filter(|(given, _, _)| *given)
@@ -155,23 +225,28 @@ fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
 
 /// An option that the target does not read is a usage error naming it.
 fn check_applicable(a: &SimArgs) -> CliResult {
-    let target = match a.target.as_str() {
-        t if t.ends_with(".toml") => "file",
-        t @ ("swim" | "turn" | "obstacle" | "formation" | "default") => t,
+    let (target, shown) = match (&a.serve, a.target.as_deref()) {
+        (Some(_), _) => ("serve", "sim --serve".to_string()),
+        (None, Some(t)) if t.ends_with(".toml") => ("file", format!("sim {t}")),
+        (None, Some(t @ ("swim" | "turn" | "obstacle" | "formation" | "default"))) => {
+            (t, format!("sim {t}"))
+        }
         // Unknown targets are reported by `scenario`.
         _ => return Ok(()),
     };
     for (name, targets) in readers(a) {
         if !targets.contains(&target) {
-            let hint = if target == "file" || target == "default" {
+            let hint = if target == "file" || target == "default" || target == "serve" {
                 " (set it in the scenario file)"
             } else {
                 ""
             };
             return Err(CliError::Usage(format!(
-                "--{name} does not apply to `sim {}`{hint}; it is read by: {}",
-                a.target,
-                targets.join(", ").replace("file", "a scenario file")
+                "--{name} does not apply to `{shown}`{hint}; it is read by: {}",
+                targets
+                    .join(", ")
+                    .replace("file", "a scenario file")
+                    .replace("serve", "--serve")
             )));
         }
     }
@@ -180,9 +255,10 @@ fn check_applicable(a: &SimArgs) -> CliResult {
 
 /// Builds the scenario the arguments describe.
 pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
-    let mut s = match a.target.as_str() {
+    let target = a.target.as_deref().unwrap_or_default();
+    let mut s = match target {
         "swim" | "turn" => {
-            let kind = if a.target == "swim" {
+            let kind = if target == "swim" {
                 Kind::Swim
             } else {
                 Kind::Turn
@@ -337,10 +413,221 @@ fn print_summary(out: &RunOutput, json: bool) -> CliResult {
     Ok(())
 }
 
+/// The `--help` text on `--serve` (after the options).
+const SERVE_HELP: &str = "\
+Software in the loop (`--serve`): the tank stands in for the pool.
+
+  shoal sim --serve scenarios/control/goto.toml --poses-to udp://127.0.0.1:9870 [--radio shared|per-fish]
+  shoal control scenarios/control/goto.toml --radio PTY --poses udp://127.0.0.1:9870
+
+The first line names the pseudo-terminal(s) (with --json: one JSON object with
+`radios` and `radio_arg`, the --radio argument of shoal control); the fish hear
+the host at the scenario's [loop] baud. Between obstacle tasks the tank's
+operator puts the obstacle back once every fish is 0.3 m behind it
+(docs/sim2d.md, \"Software in the loop\"). SIGINT/SIGTERM ends it with a summary.";
+
+fn radio_name(r: RadioLayout) -> &'static str {
+    match r {
+        RadioLayout::Shared => "shared",
+        RadioLayout::PerFish => "per-fish",
+    }
+}
+
+/// `shoal sim --serve FILE ...`: software in the loop.
+fn serve(a: &SimArgs, file: &str) -> CliResult {
+    let usage = |e: &dyn std::fmt::Display| CliError::Usage(e.to_string());
+    let scenario = shoal_control::Scenario::load(file).map_err(|e| usage(&e))?;
+    let poses = match (&a.poses_to, &scenario.poses) {
+        (Some(p), _) => p.clone(),
+        // The host binds the scenario's address; the tank sends to it
+        // (a wildcard address is this machine).
+        (None, Some(shoal_control::scenario::PosesSpec::Udp(addr))) => {
+            let local = match addr.rsplit_once(':') {
+                Some(("0.0.0.0", port)) => format!("127.0.0.1:{port}"),
+                Some(("[::]", port)) => format!("[::1]:{port}"),
+                _ => addr.clone(),
+            };
+            format!("udp://{local}")
+        }
+        (None, _) => {
+            return Err(CliError::Usage(format!(
+                "--serve needs --poses-to udp://HOST:PORT ({file} has no [poses] udp)"
+            )));
+        }
+    };
+    let target = shoal_sim2d::serve::parse_udp_target(&poses).map_err(|e| usage(&e))?;
+    let is_obstacle = matches!(
+        scenario.controller,
+        shoal_control::ControllerSpec::Obstacle(_)
+    );
+    if a.obstacle.is_some() && !is_obstacle {
+        return Err(CliError::Usage(format!(
+            "--obstacle applies to an obstacle scenario; {file} runs `{}`",
+            scenario.controller.name()
+        )));
+    }
+    let mut cfg = ServeConfig::new(target);
+    cfg.radio = match (a.radio, &scenario.radio) {
+        (Some(RadioArg::PerFish), _) => RadioLayout::PerFish,
+        (Some(RadioArg::Shared), _) => RadioLayout::Shared,
+        (None, Some(shoal_control::scenario::RadioSpec::PerFish(_))) => RadioLayout::PerFish,
+        (None, _) => RadioLayout::Shared,
+    };
+    if let Some(o) = a.obstacle {
+        if !(1..=3).contains(&o) {
+            return Err(CliError::Usage(format!("--obstacle {o}: use 1, 2 or 3")));
+        }
+        cfg.obstacle = o;
+    }
+    if let Some(seed) = a.seed {
+        cfg.seed = seed;
+    }
+    if let Some(dt) = a.dt {
+        cfg.dt = check("dt", dt)?;
+    }
+    if let Some(d) = a.duration {
+        if !(d.is_finite() && d > 0.0 && d <= 86_400.0) {
+            return Err(CliError::Usage(format!(
+                "--duration {d}: must be in (0, 86400] s"
+            )));
+        }
+        cfg.duration = Some(d);
+    }
+    if a.link.is_some() && cfg.radio == RadioLayout::PerFish {
+        return Err(CliError::Usage(
+            "--link names the shared radio's pty; with --radio per-fish use --link-dir".into(),
+        ));
+    }
+    if a.link_dir.is_some() && cfg.radio == RadioLayout::Shared {
+        return Err(CliError::Usage(
+            "--link-dir makes one link per fish: it needs --radio per-fish".into(),
+        ));
+    }
+    cfg.link = a.link.as_ref().map(Into::into);
+    cfg.link_dir = a.link_dir.as_ref().map(Into::into);
+    cfg.record = a.mcap.is_some() || a.png.is_some();
+    // The output files are created now, so that a path that cannot be
+    // written is an error before the tank starts.
+    for p in [&a.mcap, &a.png].into_iter().flatten() {
+        std::fs::File::create(p).map_err(|e| CliError::io(p.clone(), e))?;
+    }
+    let mut server = Server::new(&scenario, cfg).map_err(core)?;
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)))
+            .map_err(|e| CliError::Core(format!("cannot handle signal {sig}: {e}")))?;
+    }
+    let radio = radio_name(server.config().radio);
+    let ready = serde_json::json!({
+        "serve": "ready",
+        "scenario": file,
+        "controller": scenario.controller.name(),
+        "radio": radio,
+        "radios": server.radios(),
+        "radio_arg": server.radio_arg(),
+        "poses_to": format!("udp://{target}"),
+        "baud": scenario.timing.baud,
+        "rate_hz": scenario.timing.rate_hz,
+        "dt": server.config().dt,
+        "pid": std::process::id(),
+    });
+    if let Some(path) = &a.ready {
+        // Written whole, then renamed: a reader never sees half a file.
+        let tmp = format!("{path}.tmp{}", std::process::id());
+        std::fs::write(&tmp, format!("{ready}\n"))
+            .and_then(|_| std::fs::rename(&tmp, path))
+            .map_err(|e| CliError::io(path.clone(), e))?;
+    }
+    if a.json {
+        println!("{ready}");
+    } else {
+        println!(
+            "shoal sim --serve: {file} ({}, {} fish), radio {radio} at {} baud, camera {} Hz to udp://{target}",
+            scenario.controller.name(),
+            scenario.fish.len(),
+            scenario.timing.baud,
+            scenario.timing.rate_hz
+        );
+        for r in server.radios() {
+            let fish: Vec<String> = r.fish.iter().map(u8::to_string).collect();
+            match &r.link {
+                Some(l) => println!(
+                    "radio {} (link {}): fish {}",
+                    r.path,
+                    l.display(),
+                    fish.join(", ")
+                ),
+                None => println!("radio {}: fish {}", r.path, fish.join(", ")),
+            }
+        }
+        println!(
+            "connect: shoal control {file} --radio {} --poses udp://{target}",
+            server.radio_arg()
+        );
+    }
+    let summary = server.run(&stop).map_err(core)?;
+    if let Some(out) = server.output() {
+        if let Some(p) = &a.mcap {
+            shoal_sim2d::log::write_mcap_file(&out, p).map_err(core)?;
+        }
+        if let Some(p) = &a.png {
+            let png = shoal_sim2d::render::render_png(&out, 300.0).map_err(core)?;
+            std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
+        }
+    }
+    print_serve_summary(&summary, a.json)
+}
+
+fn print_serve_summary(s: &ServeSummary, json: bool) -> CliResult {
+    if json {
+        let mut v = serde_json::to_value(s).map_err(|e| CliError::Core(e.to_string()))?;
+        if let Some(o) = v.as_object_mut() {
+            o.insert("serve".into(), "summary".into());
+        }
+        println!("{v}");
+        return Ok(());
+    }
+    println!(
+        "served {:.1} s ({:?}): {:.1} s simulated in {} steps of {} s, max lag {:.1} ms, {} camera frames, {} operator resets",
+        s.wall_s,
+        s.end,
+        s.sim_time_s,
+        s.steps,
+        s.dt,
+        s.max_lag_ms,
+        s.frames_sent,
+        s.operator_resets
+    );
+    for f in &s.fish {
+        println!(
+            "  fish {}: {} (nu {:.3} Hz, X {:.3} rad), {} host frames, {} commands, at ({:.3}, {:.3})",
+            f.address,
+            f.mode,
+            f.command.0,
+            f.command.1,
+            f.host_frames,
+            f.commands,
+            f.pose.x,
+            f.pose.y
+        );
+    }
+    for r in &s.radios {
+        println!(
+            "  radio {}: host {} bytes ({} frames), fish {} bytes, {} dropped",
+            r.path, r.host_bytes, r.host_frames, r.fish_bytes, r.dropped
+        );
+    }
+    Ok(())
+}
+
 /// `shoal sim ...`.
 pub fn run(a: SimArgs) -> CliResult {
     check_applicable(&a)?;
-    if a.target == "default" {
+    if let Some(file) = &a.serve {
+        return serve(&a, file);
+    }
+    if a.target.as_deref() == Some("default") {
         return default_demo(a.realtime, a.quiet);
     }
     let s = scenario(&a)?;

@@ -451,6 +451,108 @@ fn parse_with_speed_flags(
     ))
 }
 
+/// One fish of an encoded datagram (field order as in `docs/control.md`).
+#[derive(Serialize)]
+struct WireFish {
+    id: u8,
+    x: f64,
+    y: f64,
+    heading: f64,
+    speed: f64,
+}
+
+/// A pose of an encoded datagram (the obstacle's).
+#[derive(Serialize)]
+struct WirePose {
+    x: f64,
+    y: f64,
+    heading: f64,
+}
+
+/// An encoded datagram.
+#[derive(Serialize)]
+struct WireFrame {
+    v: u8,
+    t_us: u64,
+    fish: Vec<WireFish>,
+    obstacle: Option<WirePose>,
+}
+
+fn finite_field(field: String, v: f64) -> Result<f64, PoseReject> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(PoseReject::NotFinite { field })
+    }
+}
+
+/// Encodes one camera frame as a pose datagram of format version 1 (the
+/// format of `docs/control.md`, "The pose datagram"), the inverse of
+/// [`parse_datagram`]: `{"v":1,"t_us":...,"fish":[{"id","x","y","heading",
+/// "speed"}],"obstacle":{...} | null}`. Numbers are written in the shortest
+/// form that reads back to the same `f64` (serde_json), so
+/// `parse_datagram(&encode_datagram(f)?, cfg)` gives `f` back exactly when
+/// its headings are already in (-pi, pi] (the reader wraps them) and its
+/// positions within the reader's `max_abs_position`. A frame the reader
+/// would reject whatever its configuration is an error with the reader's
+/// reason and field: a NaN or infinite value (`not_finite`), an address
+/// outside 1..=254 (`bad_id`), a fish listed twice (`duplicate_id`), a
+/// negative speed (`out_of_range`), more than 254 fish (`too_many_fish`).
+/// Positions are written as given; a sender that wants small datagrams
+/// rounds them first (`python/examples/pose_sender.py` sends 10 µm).
+pub fn encode_datagram(frame: &Frame) -> Result<Vec<u8>, PoseReject> {
+    if frame.fish.len() > 254 {
+        return Err(PoseReject::TooManyFish {
+            count: frame.fish.len(),
+        });
+    }
+    let mut fish = Vec::with_capacity(frame.fish.len());
+    for (k, o) in frame.fish.iter().enumerate() {
+        if o.fish == 0 || o.fish == 255 {
+            return Err(PoseReject::BadId {
+                field: format!("fish[{k}].id"),
+                value: o.fish.to_string(),
+            });
+        }
+        if frame.fish[..k].iter().any(|p| p.fish == o.fish) {
+            return Err(PoseReject::DuplicateId { id: o.fish });
+        }
+        let speed = finite_field(format!("fish[{k}].speed"), o.speed)?;
+        if speed < 0.0 {
+            return Err(PoseReject::OutOfRange {
+                field: format!("fish[{k}].speed"),
+                value: speed,
+            });
+        }
+        fish.push(WireFish {
+            id: o.fish,
+            x: finite_field(format!("fish[{k}].x"), o.pose.x)?,
+            y: finite_field(format!("fish[{k}].y"), o.pose.y)?,
+            heading: finite_field(format!("fish[{k}].heading"), o.pose.heading)?,
+            speed,
+        });
+    }
+    let obstacle = match frame.obstacle {
+        None => None,
+        Some(p) => Some(WirePose {
+            x: finite_field("obstacle.x".into(), p.x)?,
+            y: finite_field("obstacle.y".into(), p.y)?,
+            heading: finite_field("obstacle.heading".into(), p.heading)?,
+        }),
+    };
+    let wire = WireFrame {
+        v: 1,
+        t_us: frame.t_us,
+        fish,
+        obstacle,
+    };
+    // Serializing plain numbers and strings into memory cannot fail; the
+    // error is mapped anyway rather than unwrapped.
+    serde_json::to_vec(&wire).map_err(|e| PoseReject::NotJson {
+        message: e.to_string(),
+    })
+}
+
 /// The time-order rule shared by the sources: a frame must be newer than
 /// the newest accepted one; after `resync_after` stale ones in a row the
 /// source follows the new clock.
@@ -1051,6 +1153,111 @@ mod tests {
                 Ok(f) => panic!("{} accepted: {f:?}", String::from_utf8_lossy(bytes)),
             }
         }
+    }
+
+    fn frame_with(fish: Vec<Observation>, obstacle: Option<Pose>) -> Frame {
+        Frame {
+            t_us: 1_250_000,
+            fish,
+            obstacle,
+        }
+    }
+
+    fn obs(fish: u8, x: f64, y: f64, heading: f64, speed: f64) -> Observation {
+        Observation {
+            fish,
+            pose: Pose { x, y, heading },
+            speed,
+        }
+    }
+
+    #[test]
+    fn encoded_datagrams_parse_back_to_the_same_frame() {
+        let cfg = PoseFeedConfig::default();
+        let f = frame_with(
+            vec![
+                obs(1, 0.5, 1.0, 0.1, 0.2),
+                obs(254, 1.2345678901234567, 1e-9, -3.0, 0.0),
+                obs(7, -0.0, 999.999_999_999, PI, 1e-300),
+            ],
+            Some(Pose {
+                x: 1.5,
+                y: 1.0,
+                heading: -0.001,
+            }),
+        );
+        let bytes = encode_datagram(&f).unwrap();
+        assert_eq!(parse_datagram(&bytes, &cfg).unwrap(), f);
+        // No fish, no obstacle; and the text is what docs/control.md shows.
+        let empty = frame_with(vec![], None);
+        let bytes = encode_datagram(&empty).unwrap();
+        assert_eq!(
+            std::str::from_utf8(&bytes).unwrap(),
+            r#"{"v":1,"t_us":1250000,"fish":[],"obstacle":null}"#
+        );
+        assert_eq!(parse_datagram(&bytes, &cfg).unwrap(), empty);
+        // A heading outside (-pi, pi] comes back wrapped.
+        let wide = frame_with(vec![obs(3, 0.0, 0.0, 4.0, 0.0)], None);
+        let back = parse_datagram(&encode_datagram(&wide).unwrap(), &cfg).unwrap();
+        assert_eq!(back.fish[0].pose.heading, wrap_angle(4.0));
+        // 254 fish still encode (and parse); 255 do not.
+        let many: Vec<Observation> = (1..=254).map(|a| obs(a, 0.1, 0.2, 0.3, 0.4)).collect();
+        let f = frame_with(many.clone(), None);
+        assert_eq!(
+            parse_datagram(&encode_datagram(&f).unwrap(), &cfg).unwrap(),
+            f
+        );
+        let mut too_many = many;
+        too_many.push(obs(1, 0.0, 0.0, 0.0, 0.0));
+        assert_eq!(
+            encode_datagram(&frame_with(too_many, None))
+                .unwrap_err()
+                .kind(),
+            "too_many_fish"
+        );
+    }
+
+    #[test]
+    fn frames_the_reader_would_reject_are_not_encoded() {
+        let cases = [
+            (obs(1, f64::NAN, 0.0, 0.0, 0.0), "not_finite", "fish[0].x"),
+            (
+                obs(1, 0.0, f64::INFINITY, 0.0, 0.0),
+                "not_finite",
+                "fish[0].y",
+            ),
+            (
+                obs(1, 0.0, 0.0, f64::NAN, 0.0),
+                "not_finite",
+                "fish[0].heading",
+            ),
+            (
+                obs(1, 0.0, 0.0, 0.0, f64::NAN),
+                "not_finite",
+                "fish[0].speed",
+            ),
+            (obs(0, 0.0, 0.0, 0.0, 0.0), "bad_id", "fish[0].id"),
+            (obs(255, 0.0, 0.0, 0.0, 0.0), "bad_id", "fish[0].id"),
+            (obs(1, 0.0, 0.0, 0.0, -0.1), "out_of_range", "fish[0].speed"),
+        ];
+        for (o, kind, field) in cases {
+            let e = encode_datagram(&frame_with(vec![o], None)).unwrap_err();
+            assert_eq!(e.kind(), kind, "{o:?}: {e}");
+            assert!(e.to_string().contains(field), "{e}");
+        }
+        let twice = frame_with(vec![obs(2, 0.0, 0.0, 0.0, 0.0); 2], None);
+        assert_eq!(encode_datagram(&twice).unwrap_err().kind(), "duplicate_id");
+        let bad_ob = frame_with(
+            vec![],
+            Some(Pose {
+                x: 0.0,
+                y: 0.0,
+                heading: f64::NEG_INFINITY,
+            }),
+        );
+        let e = encode_datagram(&bad_ob).unwrap_err();
+        assert_eq!(e.kind(), "not_finite");
+        assert!(e.to_string().contains("obstacle.heading"), "{e}");
     }
 
     #[test]

@@ -23,6 +23,7 @@ pub mod params;
 pub mod render;
 pub mod run;
 pub mod scenario;
+pub mod serve;
 pub mod tune;
 pub mod world;
 
