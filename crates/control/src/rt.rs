@@ -3,11 +3,17 @@
 //! and an orderly stop (`docs/control.md`, "Real-time loop, pose feed and
 //! radio").
 //!
-//! Cycle k is scheduled at `s_k = s_0 + k * period` (default 40 ms, the
-//! camera's 25 Hz). Until `s_k` the loop receives frames (time-stamping
-//! their arrival); at `s_k` it starts the cycle (jitter = actual start −
-//! `s_k`), and if no new frame is held it waits for one until the frame
-//! deadline `s_k + frame_deadline` (default 32 ms). With the newest frame
+//! Cycles come every `period` (default 40 ms, the camera's 25 Hz). Until
+//! the scheduled start `s_k` the loop receives frames (time-stamping their
+//! arrival); at `s_k` it starts the cycle (jitter = actual start − `s_k`),
+//! and if no new frame is held it waits for one until the frame deadline
+//! `s_k + frame_deadline` (default 32 ms). The schedule ([`Schedule`]) is
+//! either fixed, `s_k = s_0 + k * period`, or (the default) locked to the
+//! camera: each cycle's frame arrival `a_k` moves the next start by
+//! `gain * ((a_k - s_k) - lead)`, so the frames come `lead` after the
+//! cycle's start, while the loop already waits for them, instead of
+//! waiting in the queue for up to a period when the camera's phase is just
+//! before the loop's. With the newest frame
 //! it services the radio, calls [`Controller::step`] and hands the
 //! commands to the radio (latency = commands handed over − frame arrival).
 //! Then it services the radio again and logs. A cycle that ends after
@@ -205,11 +211,47 @@ impl Clock for ManualClock {
     }
 }
 
+/// How the loop places its cycles in time (module documentation).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Schedule {
+    /// `s_k = s_0 + k * period`, whatever the camera's phase.
+    Fixed,
+    /// The next start follows the camera: after a cycle whose frame arrived
+    /// at `a` (scheduled start `s`), the next start is
+    /// `s + period + gain * ((a - s) - lead)`, the correction clamped to
+    /// half a period. Cycles without a frame, and overruns, keep the plain
+    /// period.
+    FrameLocked {
+        /// Where in the cycle the frames should arrive, after its start,
+        /// `< frame_deadline` (default a quarter of the period: 10 ms at 25
+        /// Hz, room for a camera that is early by that much).
+        lead: Duration,
+        /// Fraction of the phase error corrected per cycle, (0, 1] (default
+        /// 0.5: an error halves every cycle, and a single late frame moves
+        /// the schedule by half its lateness only).
+        gain: f64,
+    },
+}
+
+impl Schedule {
+    /// The default lock for cycles of `period`.
+    pub fn frame_locked(period: Duration) -> Self {
+        Schedule::FrameLocked {
+            lead: period / 4,
+            gain: 0.5,
+        }
+    }
+}
+
 /// Settings of the loop.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct LoopConfig {
     /// Cycle period (default 40 ms: 25 Hz).
     pub period: Duration,
+    /// Fixed, or locked to the camera's frames (default: locked, lead a
+    /// quarter of the period, gain 0.5).
+    pub schedule: Schedule,
     /// How long after its start a cycle waits for a new frame, < period
     /// (default 80 % of the period: 32 ms, leaving 8 ms for the controller
     /// and the radio).
@@ -233,6 +275,7 @@ impl Default for LoopConfig {
     fn default() -> Self {
         LoopConfig {
             period: Duration::from_millis(40),
+            schedule: Schedule::frame_locked(Duration::from_millis(40)),
             frame_deadline: Duration::from_millis(32),
             pose_timeout: Duration::from_millis(500),
             stop_timeout: Duration::from_secs(2),
@@ -257,6 +300,7 @@ impl LoopConfig {
         let period = Duration::from_secs_f64(1.0 / hz);
         Ok(LoopConfig {
             period,
+            schedule: Schedule::frame_locked(period),
             frame_deadline: period.mul_f64(0.8),
             ..Default::default()
         })
@@ -287,6 +331,23 @@ impl LoopConfig {
                     self.pose_timeout, self.period
                 ),
             ));
+        }
+        if let Schedule::FrameLocked { lead, gain } = self.schedule {
+            if lead >= self.frame_deadline {
+                return Err(ControlIoError::config(
+                    "schedule.lead",
+                    format!(
+                        "{lead:?} must be shorter than the frame deadline {:?}",
+                        self.frame_deadline
+                    ),
+                ));
+            }
+            if !(gain.is_finite() && gain > 0.0 && gain <= 1.0) {
+                return Err(ControlIoError::config(
+                    "schedule.gain",
+                    format!("must be in (0, 1], not {gain}"),
+                ));
+            }
         }
         if self.stats_capacity == 0 {
             return Err(ControlIoError::config(
@@ -325,6 +386,9 @@ pub struct CycleTiming {
     pub overrun: bool,
     /// Scheduled starts skipped after this cycle.
     pub missed: u64,
+    /// How far a frame-locked schedule moved the next start, µs (negative:
+    /// earlier), if it did.
+    pub phase_shift_us: Option<i64>,
 }
 
 /// Why the loop ended.
@@ -581,6 +645,7 @@ impl RtLoop {
             self.receive_until(poses, clock, s + self.cfg.frame_deadline, true)?;
         }
         let mut end = None;
+        let mut phase_error: Option<f64> = None;
         let mut timing = CycleTiming {
             cycle: self.cycle,
             scheduled_us: us(s.saturating_sub(self.origin)),
@@ -591,6 +656,11 @@ impl RtLoop {
         };
         if let Some((frame, arrival)) = self.fresh.take() {
             self.last_arrival = arrival;
+            if let Schedule::FrameLocked { lead, .. } = self.cfg.schedule {
+                // Arrival relative to where it should be, s (negative:
+                // the frame came before the cycle wanted it).
+                phase_error = Some(arrival.as_secs_f64() - s.as_secs_f64() - lead.as_secs_f64());
+            }
             if self.pose_lost {
                 self.pose_lost = false;
                 if let Some(l) = log.as_deref_mut() {
@@ -702,6 +772,20 @@ impl RtLoop {
                 .saturating_mul(u32::try_from(skip).unwrap_or(u32::MAX));
             self.missed += skip;
             timing.missed = skip;
+        }
+        if !timing.overrun
+            && let (Schedule::FrameLocked { gain, .. }, Some(e)) = (self.cfg.schedule, phase_error)
+        {
+            let half = self.cfg.period.as_secs_f64() / 2.0;
+            let shift = (gain * e).clamp(-half, half);
+            timing.phase_shift_us = Some((shift * 1e6).round() as i64);
+            let moved = if shift >= 0.0 {
+                next + Duration::from_secs_f64(shift)
+            } else {
+                next.saturating_sub(Duration::from_secs_f64(-shift))
+            };
+            // Never into the past of this cycle's end.
+            next = moved.max(done);
         }
         self.next_start = next;
         if let Some(l) = log {

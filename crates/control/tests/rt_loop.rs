@@ -12,7 +12,7 @@ use shoal_control::log::ControlLog;
 use shoal_control::poses::{PoseSource, PoseStats};
 use shoal_control::radio::{FishLinkState, LinkEvent, Radio, SendReport, StopReport};
 use shoal_control::rt::{
-    Clock, ControlIoError, EndReason, LoopConfig, ManualClock, run_with_clock,
+    Clock, ControlIoError, EndReason, LoopConfig, ManualClock, Schedule, run_with_clock,
 };
 use shoal_control::{
     Addressed, Command, Controller, Event, FishLink, Frame, Observation, Pose, Progress, Telemetry,
@@ -272,12 +272,17 @@ fn cycle_timing_statistics_are_exact_on_a_manual_clock() {
     let mut radio = Recording::new(&clock);
     let mut log = ControlLog::in_memory().unwrap();
     let stop = AtomicBool::new(false);
+    // The fixed schedule (the frame-locked default is tested below).
+    let cfg = LoopConfig {
+        schedule: Schedule::Fixed,
+        ..LoopConfig::default()
+    };
     let report = run_with_clock(
         &mut ctl,
         &mut poses,
         &mut radio,
         &clock,
-        &LoopConfig::default(),
+        &cfg,
         Some(&mut log),
         &stop,
     )
@@ -347,6 +352,47 @@ fn cycle_timing_statistics_are_exact_on_a_manual_clock() {
     assert_eq!(rep.2["latency"]["p99_us"], 100_000);
     // Log times never go backwards.
     assert!(msgs.windows(2).all(|w| w[0].1 <= w[1].1));
+}
+
+/// Runs 100 frames arriving `offset` into every 40 ms period (cost 1 ms a
+/// step) and returns the report.
+fn run_frames_at(offset_ms: u64, schedule: Schedule) -> shoal_control::rt::LoopReport {
+    let clock = ManualClock::new();
+    let mut poses = ScriptedPoses::new(&clock, (0..100).map(|k| ms(offset_ms + 40 * k)));
+    let mut ctl = Scripted::new(&clock);
+    ctl.done_after = Some(99);
+    let mut radio = Recording::new(&clock);
+    let stop = AtomicBool::new(false);
+    let cfg = LoopConfig {
+        schedule,
+        ..LoopConfig::default()
+    };
+    run_with_clock(&mut ctl, &mut poses, &mut radio, &clock, &cfg, None, &stop).unwrap()
+}
+
+#[test]
+fn the_frame_locked_schedule_meets_the_camera_whatever_its_phase() {
+    // Frames 39 ms into each period: 1 ms before the fixed schedule's next
+    // start, the worst phase (the frame misses the deadline of its own
+    // cycle and waits 1 ms for the next). Frames 35 ms in: after the 32 ms
+    // deadline, they wait 5 ms.
+    for (offset, waited) in [(39u64, 1_000u64), (35, 5_000)] {
+        let fixed = run_frames_at(offset, Schedule::Fixed);
+        assert_eq!(fixed.frames, 99);
+        assert_eq!(fixed.latency.p50_us, waited + 1_000, "{offset}");
+        let locked = run_frames_at(offset, Schedule::frame_locked(ms(40)));
+        assert_eq!(locked.frames, 99);
+        // Locked: after the first few cycles every frame arrives while
+        // the cycle waits for it, so the latency is the step's 1 ms.
+        assert_eq!(locked.latency.p50_us, 1_000, "{offset}");
+        assert!(locked.latency.p99_us <= waited + 1_000, "{offset}");
+        assert_eq!(locked.overruns, 0);
+        assert!(locked.cycles_without_frame <= 1, "{locked:?}");
+    }
+    // In phase already (10 ms in, the lead): both schedules are the same.
+    let f = run_frames_at(10, Schedule::Fixed);
+    let l = run_frames_at(10, Schedule::frame_locked(ms(40)));
+    assert_eq!((f.latency, f.jitter), (l.latency, l.jitter));
 }
 
 #[test]
@@ -481,4 +527,18 @@ fn bad_loop_settings_are_typed_errors() {
         ..Default::default()
     };
     assert!(cfg.validate().is_err());
+    // The lock's lead must fall before the frame deadline, its gain in (0, 1].
+    for (lead, gain, field) in [
+        (ms(32), 0.5, "schedule.lead"),
+        (ms(10), 0.0, "schedule.gain"),
+        (ms(10), 1.5, "schedule.gain"),
+        (ms(10), f64::NAN, "schedule.gain"),
+    ] {
+        let cfg = LoopConfig {
+            schedule: Schedule::FrameLocked { lead, gain },
+            ..Default::default()
+        };
+        let e = cfg.validate().unwrap_err().to_string();
+        assert!(e.contains(field), "{e}");
+    }
 }
