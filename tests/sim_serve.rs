@@ -416,3 +416,73 @@ fn bad_serve_command_lines_fail_with_one_line_before_anything_starts() {
         "{text}"
     );
 }
+
+/// A [2] diamond in a 10 m flume (one neighbour pair, which synchronises
+/// in about 5 s in the in-process simulator).
+const PAIR: &str = r#"
+[[fish]]
+address = 1
+start = { x = 0.9, y = 1.25 }
+
+[[fish]]
+address = 2
+start = { x = 0.9, y = 0.75 }
+
+[arena]
+length = 10.0
+width = 2.0
+
+[controller.formation]
+diamond = [2]
+"#;
+
+/// Serves `scenario`, drives it with `shoal control` for `secs` s, stops
+/// both and returns the tank's summary.
+fn served_formation(scenario: &Path, tank_args: &[&str], secs: u64) -> Value {
+    let port = free_udp_port();
+    let (mut tank, tank_out, ready) = serve(scenario, port, tank_args);
+    let radio = ready["radio_arg"].as_str().unwrap().to_string();
+    let log = scenario.with_extension("mcap");
+    let (mut host, host_out) = control(scenario, &radio, port, &log);
+    std::thread::sleep(Duration::from_secs(secs));
+    host.sigterm();
+    assert!(host.wait(Duration::from_secs(10)).success());
+    let summary = last_json(&host_out);
+    assert!(
+        summary["loop"]["frames"].as_u64().unwrap() >= 25 * (secs - 2),
+        "{summary}"
+    );
+    tank.sigterm();
+    assert!(tank.wait(Duration::from_secs(20)).success());
+    last_json(&tank_out)
+}
+
+#[test]
+fn a_served_formation_couples_on_board_over_the_shared_radio_or_the_relay() {
+    let dir = tmp_dir("formation");
+    // One shared pty: the fish hear each other's PHASE broadcasts.
+    let shared = dir.join("pair.toml");
+    std::fs::write(&shared, PAIR).unwrap();
+    let s = served_formation(&shared, &[], 12);
+    let f = &s["formation"];
+    assert_eq!(f["pairs"], 1, "{s}");
+    assert!(f["phases_used"].as_u64().unwrap() > 50, "{s}");
+    let e = f["max_antiphase_error"].as_f64().unwrap();
+    assert!(e < 0.1, "not in antiphase after 12 s: {e} rad ({s})");
+    // One pty per fish: only the host's relay (phase_link = "relayed")
+    // carries the PHASE frames from one fish to the other.
+    let relayed = dir.join("pair_relayed.toml");
+    std::fs::write(
+        &relayed,
+        PAIR.replace("diamond = [2]", "diamond = [2]\nphase_link = \"relayed\""),
+    )
+    .unwrap();
+    let s = served_formation(&relayed, &["--radio", "per-fish"], 12);
+    let f = &s["formation"];
+    assert!(f["phases_used"].as_u64().unwrap() > 50, "{s}");
+    let e = f["max_antiphase_error"].as_f64().unwrap();
+    assert!(e < 0.1, "not in antiphase after 12 s: {e} rad ({s})");
+    // Uncoupled: no PHASE frames at all.
+    let s = served_formation(&shared, &["--uncoupled"], 3);
+    assert!(s.get("formation").is_none(), "{s}");
+}

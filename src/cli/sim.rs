@@ -90,7 +90,8 @@ pub struct SimArgs {
     /// Diamond column lengths, front first, e.g. `2,3,2` (formation).
     #[arg(long, value_delimiter = ',')]
     pub diamond: Option<Vec<usize>>,
-    /// Coupling gain gamma, 1/s (formation; 1.5 as Fig. 4.6).
+    /// Coupling gain gamma, 1/s (formation, and `--serve` of a formation
+    /// scenario: the fish's on-board coupling; 1.5 as Fig. 4.6).
     #[arg(long)]
     pub gamma: Option<f64>,
     /// Bits of a turn the broadcast phase is quantized to, 1..=16 (formation).
@@ -99,13 +100,15 @@ pub struct SimArgs {
     /// Radio latency, s (formation).
     #[arg(long)]
     pub delay: Option<f64>,
-    /// PHASE broadcasts per fish per second, Hz (formation).
+    /// PHASE broadcasts per fish per second, Hz (formation, and `--serve` of
+    /// a formation scenario; default 5).
     #[arg(long)]
     pub rate: Option<f64>,
     /// Time the coupling is switched on, s (formation).
     #[arg(long)]
     pub coupling_start: Option<f64>,
-    /// Run the formation without coupling (the control).
+    /// Run the formation without coupling (the control; with `--serve`: no
+    /// PHASE broadcasts, no on-board coupling).
     #[arg(long)]
     pub uncoupled: bool,
     /// Tank length, m (formation: default 10, a 2 m wide flume; 3 is the
@@ -186,6 +189,7 @@ fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
     const OBSTACLE: &[&str] = &["obstacle"];
     const OBSTACLE_NUMBER: &[&str] = &["obstacle", "serve"];
     const FORMATION: &[&str] = &["formation"];
+    const COUPLING: &[&str] = &["formation", "serve"];
     const RUNS: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "serve"];
     const EVERY: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "default"];
     const SERVE: &[&str] = &["serve"];
@@ -197,12 +201,12 @@ fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
         (a.obstacle.is_some(), "obstacle", OBSTACLE_NUMBER),
         (a.tasks.is_some(), "tasks", OBSTACLE),
         (a.diamond.is_some(), "diamond", FORMATION),
-        (a.gamma.is_some(), "gamma", FORMATION),
+        (a.gamma.is_some(), "gamma", COUPLING),
         (a.bits.is_some(), "bits", FORMATION),
         (a.delay.is_some(), "delay", FORMATION),
-        (a.rate.is_some(), "rate", FORMATION),
+        (a.rate.is_some(), "rate", COUPLING),
         (a.coupling_start.is_some(), "coupling-start", FORMATION),
-        (a.uncoupled, "uncoupled", FORMATION),
+        (a.uncoupled, "uncoupled", COUPLING),
         (a.tank_length.is_some(), "tank-length", FORMATION),
         (a.seed.is_some(), "seed", RUNS),
         (a.dt.is_some(), "dt", RUNS),
@@ -466,7 +470,24 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
             scenario.controller.name()
         )));
     }
+    let is_formation = matches!(
+        scenario.controller,
+        shoal_control::ControllerSpec::Formation(_)
+    );
+    if !is_formation && (a.gamma.is_some() || a.rate.is_some() || a.uncoupled) {
+        return Err(CliError::Usage(format!(
+            "--gamma, --rate and --uncoupled set a served formation's on-board coupling; {file} runs `{}`",
+            scenario.controller.name()
+        )));
+    }
     let mut cfg = ServeConfig::new(target);
+    if is_formation && !a.uncoupled {
+        let d = shoal_sim2d::serve::Coupling::default();
+        cfg.coupling = Some(shoal_sim2d::serve::Coupling {
+            gamma: a.gamma.map_or(Ok(d.gamma), |g| check("gamma", g))?,
+            rate: a.rate.map_or(Ok(d.rate), |r| check("rate", r))?,
+        });
+    }
     cfg.radio = match (a.radio, &scenario.radio) {
         (Some(RadioArg::PerFish), _) => RadioLayout::PerFish,
         (Some(RadioArg::Shared), _) => RadioLayout::Shared,
@@ -616,6 +637,12 @@ fn print_serve_summary(s: &ServeSummary, json: bool) -> CliResult {
         println!(
             "  radio {}: host {} bytes ({} frames), fish {} bytes, {} dropped",
             r.path, r.host_bytes, r.host_frames, r.fish_bytes, r.dropped
+        );
+    }
+    if let Some(f) = &s.formation {
+        println!(
+            "  formation: {} neighbour pairs, antiphase error {:.4} rad at the end, {} PHASE frames used",
+            f.pairs, f.max_antiphase_error, f.phases_used
         );
     }
     Ok(())

@@ -130,6 +130,34 @@ pub struct ServeConfig {
     /// for an MCAP log or a PNG ([`Server::output`]); memory grows with the
     /// run (a frame per camera frame).
     pub record: bool,
+    /// The fish's on-board formation coupling (formation scenarios only;
+    /// `None` elsewhere).
+    pub coupling: Option<Coupling>,
+}
+
+/// The on-board coupling of a served formation (eq. 4.9): what the robots'
+/// own configuration holds in the pool, here set by the simulator as the
+/// in-process formation run does ([`crate::formation_run`]). Every fish
+/// broadcasts PHASE in its TDMA slot and couples to its neighbours in the
+/// scenario's diamond (`Formation::diamond`, label order = the scenario's
+/// fish order) from the start, with first-joint phases drawn uniformly
+/// from the seed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coupling {
+    /// Coupling gain gamma, 1/s, (0, 20] (1.5 as Fig. 4.6).
+    pub gamma: f64,
+    /// PHASE broadcasts per fish per second, Hz (5, as the in-process
+    /// formation).
+    pub rate: f64,
+}
+
+impl Default for Coupling {
+    fn default() -> Self {
+        Self {
+            gamma: 1.5,
+            rate: 5.0,
+        }
+    }
 }
 
 impl ServeConfig {
@@ -146,8 +174,82 @@ impl ServeConfig {
             link: None,
             link_dir: None,
             record: false,
+            coupling: None,
         }
     }
+}
+
+/// A served formation's on-board settings, derived from the scenario.
+#[derive(Debug, Clone)]
+struct ServedFormation {
+    tdma: crate::formation_run::Tdma,
+    estimator: shoal_fish::Estimator,
+    gamma: f64,
+    /// First-joint phase of each fish at the start, rad.
+    phases: Vec<f64>,
+    /// Each fish's neighbours' link addresses.
+    neighbours: Vec<Vec<u8>>,
+    /// Neighbour pairs (fish indices), for the summary's antiphase error.
+    pairs: Vec<[usize; 2]>,
+}
+
+/// The diamond of the formation controller `p`, its TDMA slots on a
+/// `baud` line, its neighbours and the seed's initial phases.
+fn served_formation(
+    p: &shoal_control::FormationParams,
+    c: Coupling,
+    baud: u32,
+    addrs: &[u8],
+    dt: f64,
+    seed: u64,
+) -> Result<ServedFormation, SimError> {
+    if !(c.gamma.is_finite() && c.gamma > 0.0 && c.gamma <= 20.0) {
+        return Err(SimError::param(
+            "gamma",
+            format!("must be in (0, 20] 1/s, got {}", c.gamma),
+        ));
+    }
+    if !(c.rate.is_finite() && c.rate > 0.0 && c.rate <= 100.0) {
+        return Err(SimError::param(
+            "phase-rate",
+            format!("must be in (0, 100] Hz, got {}", c.rate),
+        ));
+    }
+    let fs = crate::formation_run::FormationScenario {
+        diamond: p.diamond.clone(),
+        freq: p.freq,
+        gamma: c.gamma,
+        rate: c.rate,
+        baud,
+        delay: 0.0,
+        ..Default::default()
+    };
+    let form = fs.formation()?;
+    if form.len() != addrs.len() {
+        return Err(SimError::param(
+            "diamond",
+            format!("{} positions for {} fish", form.len(), addrs.len()),
+        ));
+    }
+    let dt_us = crate::board::whole_us("dt", dt)?;
+    let tdma = fs.tdma(addrs.len(), dt, dt_us)?;
+    let mut rng = crate::camera::stream(seed, 0, 2);
+    let phases = (0..addrs.len())
+        .map(|_| rand::RngExt::random::<f64>(&mut rng) * std::f64::consts::TAU)
+        .collect();
+    let neighbours = form
+        .neighbour_lists()
+        .iter()
+        .map(|l| l.iter().filter_map(|&j| addrs.get(j).copied()).collect())
+        .collect();
+    Ok(ServedFormation {
+        tdma,
+        estimator: fs.fish_estimator(),
+        gamma: c.gamma,
+        phases,
+        neighbours,
+        pairs: crate::formation_run::neighbour_pairs(&form),
+    })
 }
 
 /// Parses `udp://HOST:PORT` (or `HOST:PORT`) into an address, resolving a
@@ -467,6 +569,21 @@ pub struct ServeSummary {
     pub radios: Vec<PortSummary>,
     /// The fish.
     pub fish: Vec<FishSummary>,
+    /// A served formation's synchronisation at the end (with the on-board
+    /// coupling only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub formation: Option<ServedSync>,
+}
+
+/// How close a served formation is to the antiphase pattern.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ServedSync {
+    /// Neighbour pairs of the diamond.
+    pub pairs: usize,
+    /// Largest |wrap(phi_i1 - phi_j1) - pi| over the pairs at the end, rad.
+    pub max_antiphase_error: f64,
+    /// PHASE frames the fish used (summed over the fish).
+    pub phases_used: u64,
 }
 
 /// One pseudo-terminal and the two directions of its line.
@@ -485,6 +602,13 @@ struct Port {
     sniff: Decoder,
     summary: PortSummary,
     rx: Vec<u8>,
+    /// Host bytes after the last frame delimiter, held until the frame
+    /// ends, so that the fish's own frames can be put between whole host
+    /// frames on a shared line.
+    held: Vec<u8>,
+    /// What each fish of this port sent last step (fish index, bytes): on
+    /// a shared radio every fish hears the others.
+    air: Vec<(usize, Vec<u8>)>,
 }
 
 impl Port {
@@ -512,6 +636,8 @@ impl Port {
             unwritten: VecDeque::new(),
             sniff: Decoder::new(),
             rx: Vec::new(),
+            held: Vec::new(),
+            air: Vec::new(),
         })
     }
 
@@ -566,6 +692,15 @@ impl Port {
         self.rx.clear();
         self.down.pop_ready(now_ns, &mut self.rx);
         self.summary.delivered_to_fish += self.rx.len() as u64;
+        if self.fish.len() > 1 {
+            // Whole host frames only (up to the last delimiter), the rest
+            // held: the fish's frames are spliced in at a frame boundary.
+            let mut all = std::mem::take(&mut self.held);
+            all.extend_from_slice(&self.rx);
+            let cut = all.iter().rposition(|&b| b == 0).map_or(0, |k| k + 1);
+            self.held = all.split_off(cut);
+            self.rx = all;
+        }
         Ok(())
     }
 
@@ -679,7 +814,10 @@ pub struct Server {
     operator: Option<Operator>,
     dt_us: u64,
     tx: Vec<u8>,
+    rxk: Vec<u8>,
     ready: Vec<u8>,
+    /// The served formation's neighbour pairs (fish indices).
+    pairs: Option<Vec<[usize; 2]>>,
     record: Option<RunOutput>,
     frames_sent: u64,
     send_errors: u64,
@@ -783,12 +921,41 @@ impl Server {
             world.add_fish(fish_params.clone(), pose)?;
         }
         let table: SimTable = default_speed_table()?;
+        let addrs = scenario.addresses();
+        let formation = match (&scenario.controller, cfg.coupling) {
+            (ControllerSpec::Formation(p), Some(c)) => Some(served_formation(
+                p,
+                c,
+                scenario.timing.baud,
+                &addrs,
+                cfg.dt,
+                cfg.seed,
+            )?),
+            (_, Some(_)) => {
+                return Err(SimError::param(
+                    "gamma",
+                    "the on-board coupling is for formation scenarios only",
+                ));
+            }
+            (_, None) => None,
+        };
         let mut boards = Vec::with_capacity(n);
-        for f in &scenario.fish {
+        for (i, f) in scenario.fish.iter().enumerate() {
             let mut c = fish_config(usize::from(f.address) - 1, dt_us as u32)?;
             c.epoch = shoal_link::session::SessionConfig::random_epoch();
-            let ctl = Controller::new(c, table.clone())
-                .map_err(|e| SimError::Peer(format!("fish {}: {e}", f.address)))?;
+            if let Some(sf) = &formation {
+                c.phase_period_us = sf.tdma.period_us;
+                c.phase_offset_us = sf.tdma.start_us + i as u32 * sf.tdma.slot_us;
+                c.phase_bits = 16;
+            }
+            let fish_err =
+                |e: shoal_fish::FishError| SimError::Peer(format!("fish {}: {e}", f.address));
+            let mut ctl = Controller::new(c, table.clone()).map_err(fish_err)?;
+            if let Some(sf) = &formation {
+                ctl.shift_phases(sf.phases[i]).map_err(fish_err)?;
+                ctl.set_coupling(sf.gamma, &sf.neighbours[i], sf.estimator)
+                    .map_err(fish_err)?;
+            }
             boards.push(Board {
                 address: f.address,
                 mode: ctl.mode(),
@@ -796,7 +963,6 @@ impl Server {
             });
         }
         let baud = scenario.timing.baud;
-        let addrs = scenario.addresses();
         let mut ports = Vec::new();
         match cfg.radio {
             RadioLayout::Shared => ports.push(Port::open((0..n).collect(), addrs.clone(), baud)?),
@@ -895,7 +1061,9 @@ impl Server {
             operator,
             dt_us,
             tx: vec![0; shoal_fish::OUTBOX * MAX_WIRE],
+            rxk: Vec::new(),
             ready: Vec::new(),
+            pairs: formation.map(|f| f.pairs),
             record,
             frames_sent: 0,
             send_errors: 0,
@@ -980,12 +1148,25 @@ impl Server {
             let record = self.record.as_mut().map(|r| &mut r.link_tx);
             let port = &mut self.ports[p];
             port.read_host(now_ns, record)?;
+            let air = std::mem::take(&mut port.air);
             for &k in &port.fish {
+                // The host's frames and, on a shared line, what the other
+                // fish sent in the last step.
+                self.rxk.clear();
+                self.rxk.extend_from_slice(&port.rx);
+                for (j, bytes) in &air {
+                    if *j != k {
+                        self.rxk.extend_from_slice(bytes);
+                    }
+                }
                 let b = &mut self.boards[k];
-                let out = b.ctl.tick(now_us, &port.rx, &mut self.tx);
+                let out = b.ctl.tick(now_us, &self.rxk, &mut self.tx);
                 self.world.set_targets(k, out.angles)?;
                 if out.tx_len > 0 {
                     port.up.push(now_ns, &self.tx[..out.tx_len]);
+                    if port.fish.len() > 1 {
+                        port.air.push((k, self.tx[..out.tx_len].to_vec()));
+                    }
                 }
             }
             port.write_host(now_ns, &mut self.ready)?;
@@ -1170,6 +1351,22 @@ impl Server {
                     }
                 })
                 .collect(),
+            formation: self.pairs.as_ref().map(|pairs| {
+                let phi1: Vec<f64> = self
+                    .boards
+                    .iter()
+                    .map(|b| shoal_cpg::Cpg::phases(b.ctl.cpg())[0])
+                    .collect();
+                ServedSync {
+                    pairs: pairs.len(),
+                    max_antiphase_error: crate::formation_run::max_pair_error(pairs, &phi1),
+                    phases_used: self
+                        .boards
+                        .iter()
+                        .map(|b| u64::from(b.ctl.status().link.phases))
+                        .sum(),
+                }
+            }),
         }
     }
 
