@@ -2,6 +2,8 @@
 //! phase-broadcast budget, a live traffic monitor and a simulated session.
 //! The protocol is documented in `docs/link-protocol.md`.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
@@ -231,13 +233,15 @@ pub struct MonitorArgs {
     /// Baud rate.
     #[arg(long, default_value_t = 115_200)]
     pub baud: u32,
-    /// Stop after this many seconds (default: run until killed).
+    /// Stop after this many seconds (default: run until SIGINT or SIGTERM).
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Print JSON lines.
     #[arg(long)]
     pub json: bool,
-    /// Also record the traffic to this MCAP file.
+    /// Also record the traffic to this MCAP file (finished on SIGINT and
+    /// SIGTERM; flushed twice a second, so a hard kill loses less than the
+    /// last second).
     #[arg(long)]
     pub log: Option<String>,
 }
@@ -527,6 +531,10 @@ fn budget(a: BudgetArgs) -> CliResult {
     Ok(())
 }
 
+/// How often `monitor --log` ends its open chunk and flushes the file, so
+/// that a hard kill loses at most this much traffic (less than a second).
+const MONITOR_FLUSH_EVERY: Duration = Duration::from_millis(500);
+
 fn monitor(a: MonitorArgs) -> CliResult {
     if let Some(d) = a.duration
         && !(d.is_finite() && d > 0.0)
@@ -535,16 +543,54 @@ fn monitor(a: MonitorArgs) -> CliResult {
             "--duration {d} must be a positive number of seconds"
         )));
     }
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)))
+            .map_err(|e| CliError::Core(format!("cannot handle signal {sig}: {e}")))?;
+    }
+    // The port first: a run that cannot start leaves no log behind.
     let mut port = SerialTransport::open(&a.port, a.baud, Duration::from_millis(100))
         .map_err(|e| CliError::Core(format!("{}: {e}", a.port)))?;
     let mut log = match &a.log {
-        Some(p) => Some(McapLogger::create(p).map_err(|e| CliError::Core(format!("{p}: {e}")))?),
+        Some(p) => {
+            Some(McapLogger::create_streaming(p).map_err(|e| CliError::Core(format!("{p}: {e}")))?)
+        }
         None => None,
     };
     let start = Instant::now();
     let mut d = Decoder::new();
+    let r = monitor_loop(&a, &mut port, log.as_mut(), &mut d, start, &stop);
+    if let (Some(l), Some(p)) = (log, &a.log) {
+        // Summary and footer, whatever ended the loop (duration, signal,
+        // error); a run that failed before logging anything leaves no file.
+        let empty = l.message_count() == 0;
+        let finished = l.finish().map_err(|e| CliError::Core(format!("{p}: {e}")));
+        if r.is_err() && empty {
+            let _ = std::fs::remove_file(p);
+        }
+        r?;
+        finished?;
+    } else {
+        r?;
+    }
+    let s = d.stats();
+    eprintln!("{} frames, {} dropped", s.frames, s.errors());
+    Ok(())
+}
+
+/// The read loop of `monitor`, until `--duration` or a signal.
+fn monitor_loop(
+    a: &MonitorArgs,
+    port: &mut SerialTransport,
+    mut log: Option<&mut McapLogger<std::io::BufWriter<std::fs::File>>>,
+    d: &mut Decoder,
+    start: Instant,
+    stop: &AtomicBool,
+) -> CliResult {
     let mut buf = [0u8; 512];
-    loop {
+    let mut flushed = Instant::now();
+    while !stop.load(Ordering::Relaxed) {
         if a.duration
             .is_some_and(|s| start.elapsed().as_secs_f64() >= s)
         {
@@ -558,7 +604,7 @@ fn monitor(a: MonitorArgs) -> CliResult {
         for r in d.feed(&buf[..n]) {
             match r {
                 Ok(p) => {
-                    if let Some(l) = &mut log {
+                    if let Some(l) = log.as_deref_mut() {
                         l.log_packet("/link/rx", t.as_nanos() as u64, &p)
                             .map_err(core)?;
                     }
@@ -582,12 +628,14 @@ fn monitor(a: MonitorArgs) -> CliResult {
                 }
             }
         }
+        // Also when no traffic came: the read timed out after 100 ms.
+        if let Some(l) = log.as_deref_mut()
+            && flushed.elapsed() >= MONITOR_FLUSH_EVERY
+        {
+            l.flush().map_err(core)?;
+            flushed = Instant::now();
+        }
     }
-    if let Some(l) = log {
-        l.finish().map_err(core)?;
-    }
-    let s = d.stats();
-    eprintln!("{} frames, {} dropped", s.frames, s.errors());
     Ok(())
 }
 

@@ -6,6 +6,15 @@
 //! given by the caller in nanoseconds, so the same inputs always give the same
 //! bytes (no wall clock is read, chunks are not compressed).
 //!
+//! A log that may be cut short (a process killed with SIGKILL, a power cut)
+//! is opened with [`McapLogger::create_streaming`]: small chunks, each
+//! written whole, and [`McapLogger::flush`] (called by the writer at least
+//! once a second) ends the open chunk and flushes the file. Everything before
+//! the last flush is then on disk as complete records, which a reader that
+//! tolerates a missing summary and footer reads back
+//! ([`mcap::MessageStream::new_with_options`] with
+//! `mcap::read::Options::IgnoreEndMagic`, or `mcap recover`).
+//!
 //! ```
 //! use shoal_link::mcap_log::{McapLogger, foxglove};
 //! let mut log = McapLogger::new(std::io::Cursor::new(Vec::new())).unwrap();
@@ -36,7 +45,11 @@ pub struct McapLogger<W: Write + Seek> {
     writer: mcap::Writer<W>,
     sequence: BTreeMap<u16, u32>,
     topics: BTreeMap<String, u16>,
+    messages: u64,
 }
+
+/// Target size of a chunk of a streaming log ([`McapLogger::new_streaming`]).
+pub const STREAMING_CHUNK_SIZE: u64 = 4096;
 
 impl McapLogger<BufWriter<File>> {
     /// Creates (truncates) the file at `path`.
@@ -44,20 +57,56 @@ impl McapLogger<BufWriter<File>> {
         let f = File::create(path.as_ref())?;
         McapLogger::new(BufWriter::new(f))
     }
+
+    /// Creates (truncates) the file at `path` for a log that may be cut
+    /// short: see [`McapLogger::new_streaming`].
+    pub fn create_streaming(path: impl AsRef<Path>) -> Result<Self> {
+        let f = File::create(path.as_ref())?;
+        McapLogger::new_streaming(BufWriter::new(f))
+    }
 }
 
 impl<W: Write + Seek> McapLogger<W> {
     /// Starts an MCAP file on `w` (profile empty, uncompressed chunks).
     pub fn new(w: W) -> Result<Self> {
-        let writer = mcap::WriteOptions::new()
-            .compression(None)
-            .profile("")
-            .create(w)?;
+        Self::with_options(w, mcap::WriteOptions::new())
+    }
+
+    /// Starts an MCAP file on `w` that stays readable if the process dies:
+    /// chunks of about [`STREAMING_CHUNK_SIZE`] bytes, each kept in memory
+    /// and written whole when it is full or at [`flush`](Self::flush) (no
+    /// chunk header with an unknown length is ever on disk), so that the
+    /// file is always a sequence of complete records up to the last write.
+    /// Call [`flush`](Self::flush) regularly (e.g. once a second).
+    pub fn new_streaming(w: W) -> Result<Self> {
+        Self::with_options(
+            w,
+            mcap::WriteOptions::new()
+                .chunk_size(Some(STREAMING_CHUNK_SIZE))
+                .disable_seeking(true),
+        )
+    }
+
+    fn with_options(w: W, options: mcap::WriteOptions) -> Result<Self> {
+        let writer = options.compression(None).profile("").create(w)?;
         Ok(McapLogger {
             writer,
             sequence: BTreeMap::new(),
             topics: BTreeMap::new(),
+            messages: 0,
         })
+    }
+
+    /// Ends the open chunk (if any) and flushes the underlying writer, so
+    /// that every message written so far is in complete records.
+    pub fn flush(&mut self) -> Result<()> {
+        self.writer.flush()?;
+        Ok(())
+    }
+
+    /// Number of messages written so far.
+    pub fn message_count(&self) -> u64 {
+        self.messages
     }
 
     /// Registers a channel `topic` whose messages follow `json_schema` (a
@@ -117,6 +166,7 @@ impl<W: Write + Seek> McapLogger<W> {
             publish_time: t_ns,
         };
         self.writer.write_to_known_channel(&header, data)?;
+        self.messages += 1;
         Ok(())
     }
 
@@ -682,5 +732,70 @@ mod tests {
         let s = pk[0].channel.schema.as_ref().unwrap();
         let schema: Value = serde_json::from_slice(&s.data).unwrap();
         assert_eq!(schema["properties"]["epoch"]["type"], "integer");
+    }
+
+    /// An in-memory file whose bytes the test can look at while the log
+    /// writes it (appends only: a streaming log never seeks back).
+    #[derive(Clone, Default)]
+    struct Shared(std::rc::Rc<std::cell::RefCell<Vec<u8>>>);
+
+    impl Write for Shared {
+        fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+            self.0.borrow_mut().extend_from_slice(b);
+            Ok(b.len())
+        }
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    impl Seek for Shared {
+        fn seek(&mut self, pos: std::io::SeekFrom) -> std::io::Result<u64> {
+            let len = self.0.borrow().len() as u64;
+            match pos {
+                std::io::SeekFrom::Current(0) | std::io::SeekFrom::End(0) => Ok(len),
+                std::io::SeekFrom::Start(p) if p == len => Ok(len),
+                _ => Err(std::io::Error::other("a streaming log must not seek")),
+            }
+        }
+    }
+
+    /// A streaming log cut right after a flush (as a SIGKILL would leave it)
+    /// reads back, with a reader that ignores the missing end, with every
+    /// message written before the flush; a finished one has its summary.
+    #[test]
+    fn streaming_log_survives_being_cut_after_a_flush() {
+        let file = Shared::default();
+        let mut log = McapLogger::new_streaming(file.clone()).unwrap();
+        let ev = log
+            .add_foxglove_channel("/events", foxglove::Schema::Log)
+            .unwrap();
+        let opts = mcap::read::Options::IgnoreEndMagic.into();
+        let mut cuts = 0;
+        for k in 0..300u64 {
+            log.log(ev, k, 2, "test", &format!("message {k}")).unwrap();
+            if k % 37 == 36 {
+                log.flush().unwrap();
+                let bytes = file.0.borrow().clone();
+                let read: Vec<u64> = mcap::MessageStream::new_with_options(&bytes, opts)
+                    .unwrap()
+                    .map(|m| m.unwrap().log_time)
+                    .collect();
+                assert_eq!(read, (0..=k).collect::<Vec<_>>());
+                cuts += 1;
+            }
+        }
+        assert_eq!(log.message_count(), 300);
+        assert_eq!(cuts, 8);
+        // Several chunks were written (4 KiB each), none of them open.
+        log.finish().unwrap();
+        let bytes = file.0.borrow().clone();
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        assert!(
+            summary.chunk_indexes.len() > 8,
+            "{}",
+            summary.chunk_indexes.len()
+        );
+        assert_eq!(mcap::MessageStream::new(&bytes).unwrap().count(), 300);
     }
 }
