@@ -902,6 +902,39 @@ const SIM_CAMERA: (&str, &str) = ("/fish_", "/camera");
 /// The simulator's obstacle channel (foxglove.PosesInFrame).
 const SIM_OBSTACLE: &str = "/obstacle";
 
+/// The obstacle's pose from a simulator log's `/obstacle` message
+/// (`foxglove.PosesInFrame`: protobuf since the logs are written with the
+/// Foxglove SDK, JSON in older logs); `None` for a message without a
+/// finite pose.
+fn sim_obstacle_pose(encoding: &str, data: &[u8]) -> Option<Pose> {
+    let yaw = |qx: f64, qy: f64, qz: f64, qw: f64| {
+        (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz))
+    };
+    let pose = if encoding == "protobuf" {
+        use foxglove::Decode;
+        let m = foxglove::messages::PosesInFrame::decode(data).ok()?;
+        let p = m.poses.first()?;
+        let (pos, q) = (p.position.as_ref()?, p.orientation.as_ref()?);
+        Pose {
+            x: pos.x,
+            y: pos.y,
+            heading: yaw(q.x, q.y, q.z, q.w),
+        }
+    } else {
+        let v = serde_json::from_slice::<Value>(data).ok()?;
+        let p = v.get("poses").and_then(|p| p.get(0))?;
+        let x = obj_f64(p, &["position", "x"])?;
+        let y = obj_f64(p, &["position", "y"])?;
+        let q = |k| obj_f64(p, &["orientation", k]).unwrap_or(0.0);
+        Pose {
+            x,
+            y,
+            heading: yaw(q("x"), q("y"), q("z"), q("w")),
+        }
+    };
+    (pose.x.is_finite() && pose.y.is_finite() && pose.heading.is_finite()).then_some(pose)
+}
+
 fn sim_fish_index(topic: &str) -> Option<usize> {
     topic
         .strip_prefix(SIM_CAMERA.0)?
@@ -985,23 +1018,10 @@ fn read_frames(bytes: &[u8], stats: &mut PoseStats) -> Result<Vec<Frame>, Contro
                 pose: Pose { x, y, heading: h },
                 speed,
             });
-        } else if topic == SIM_OBSTACLE {
-            let Ok(v) = serde_json::from_slice::<Value>(&m.data) else {
-                continue;
-            };
-            let Some(p) = v.get("poses").and_then(|p| p.get(0)) else {
-                continue;
-            };
-            let (Some(x), Some(y)) = (
-                obj_f64(p, &["position", "x"]),
-                obj_f64(p, &["position", "y"]),
-            ) else {
-                continue;
-            };
-            let q = |k| obj_f64(p, &["orientation", k]).unwrap_or(0.0);
-            let (qx, qy, qz, qw) = (q("x"), q("y"), q("z"), q("w"));
-            let yaw = (2.0 * (qw * qz + qx * qy)).atan2(1.0 - 2.0 * (qy * qy + qz * qz));
-            obstacle.push((m.log_time, Pose { x, y, heading: yaw }));
+        } else if topic == SIM_OBSTACLE
+            && let Some(p) = sim_obstacle_pose(&m.channel.message_encoding, &m.data)
+        {
+            obstacle.push((m.log_time, p));
         }
     }
     let mut frames = if !control.is_empty() {

@@ -1,28 +1,203 @@
-//! The MCAP log of a run (via `shoal_link::mcap_log`), with Foxglove
-//! JSON-schema channels: `/tf` (a frame per fish), `/scene` (tank, obstacle,
-//! fish outlines and trails), `/events` (foxglove.Log), and per fish
-//! `/fish_i/state` (joint angles, CPG targets and phases, commands) and
-//! `/fish_i/camera` (the camera's observations); `/obstacle` (pose);
-//! `/formation/phases` (formation scenario: first-joint phases, the
-//! neighbour pairs' phase differences and the max antiphase error);
-//! `/link/tx` (`shoal.link.Packet`: every command frame the host put on the
-//! radio, SET_GAIT and STOP, retries included, decoded and as wire hex).
+//! The MCAP log of a run, written by Foxglove's own SDK (the `foxglove`
+//! crate) so that Foxglove reads every channel (issue 13, docs/foxglove.md).
+//!
+//! Encoding: the `foxglove.*` well-known messages are the SDK's own
+//! protobuf types (`foxglove::messages`), whose schemas (FileDescriptorSets)
+//! the SDK ships; the project's own messages are JSON with JSON schemas that
+//! schemars derives from the Rust types below (draft-07, definitions
+//! inlined by the SDK). No schema is written by hand.
+//!
+//! Channels: `/tf` (foxglove.FrameTransform, `tank` -> `fish_i`), `/scene`
+//! (foxglove.SceneUpdate: tank walls and divider, the obstacle as a cube,
+//! each fish's body posed from its joint angles, trails, the camera's
+//! observations), `/events` (foxglove.Log, warnings for `timeout` and
+//! `warning`), `/obstacle` (foxglove.PosesInFrame), and JSON channels
+//! `/fish_i/state` ([`FishState`]), `/fish_i/camera` ([`CameraObservation`]),
+//! `/formation/phases` ([`FormationPhases`], formation runs) and `/link/tx`
+//! ([`LinkPacket`]: every command frame the host put on the radio).
+//!
+//! Every message is logged at its simulated time (log time = publish time),
+//! each log has its own [`foxglove::Context`], and the file carries a
+//! metadata record `shoal` (scenario kind, seed, version): the same run
+//! gives the same bytes.
 
-use serde_json::json;
-use shoal_link::mcap_log::{ChannelId, McapLogger, foxglove};
+use std::collections::BTreeMap;
+use std::io::{Seek, Write};
+use std::sync::Arc;
+
+use foxglove::messages::{
+    ArrowPrimitive, Color, CubePrimitive, FrameTransform, KeyValuePair, LinePrimitive, Log, Point3,
+    Pose, PosesInFrame, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3,
+    line_primitive, log,
+};
+use foxglove::{Channel, Context, Encode, McapWriteOptions};
+use schemars::JsonSchema;
+use serde::Serialize;
 
 use crate::error::SimError;
-use crate::run::RunOutput;
+use crate::run::{FishFrame, RunOutput};
+
+/// The MCAP profile of the simulator's logs (the spec's profiles are for
+/// ROS; the file mixes protobuf and JSON channels of its own).
+pub const PROFILE: &str = "shoal";
+
+/// A time as Foxglove reads it in JSON messages (`{sec, nsec}`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, JsonSchema)]
+pub struct Time {
+    /// Whole seconds.
+    pub sec: u32,
+    /// Nanoseconds, < 1e9.
+    pub nsec: u32,
+}
+
+impl Time {
+    /// From nanoseconds.
+    pub fn from_ns(t: u64) -> Self {
+        Self {
+            sec: (t / 1_000_000_000) as u32,
+            nsec: (t % 1_000_000_000) as u32,
+        }
+    }
+}
+
+/// `/fish_i/state`: one fish at a logged frame.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct FishState {
+    /// Simulated time.
+    pub timestamp: Time,
+    /// Fish index.
+    pub fish: usize,
+    /// Head pose: x, m.
+    pub x: f64,
+    /// Head pose: y, m.
+    pub y: f64,
+    /// Head heading, rad.
+    pub heading: f64,
+    /// Measured joint angles, rad.
+    pub joints: [f64; 3],
+    /// Servo targets (the CPG's output), rad.
+    pub targets: [f64; 3],
+    /// CPG phases, rad.
+    pub phases: [f64; 3],
+    /// Commanded speed input nu of the command in force.
+    pub nu: f64,
+    /// Commanded direction input X of the command in force.
+    pub direction: f64,
+    /// Centre of mass, m.
+    pub com: [f64; 2],
+}
+
+/// `/fish_i/camera`: one overhead-camera observation (with its noise).
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct CameraObservation {
+    /// Simulated time of the camera frame.
+    pub timestamp: Time,
+    /// Fish index.
+    pub fish: usize,
+    /// Observed head x, m.
+    pub x: f64,
+    /// Observed head y, m.
+    pub y: f64,
+    /// Observed heading, rad.
+    pub heading: f64,
+    /// Speed from differenced observed positions, m/s.
+    pub speed: f64,
+    /// Observation minus true head position, m (x, y), when a logged frame
+    /// falls on the camera frame; null otherwise.
+    pub position_error: Option<[f64; 2]>,
+    /// Observed minus true heading, rad (wrapped to (-pi, pi]), when a
+    /// logged frame falls on the camera frame; null otherwise.
+    pub heading_error: Option<f64>,
+}
+
+/// `/formation/phases`: the formation's phases at a logged frame.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct FormationPhases {
+    /// Simulated time.
+    pub timestamp: Time,
+    /// Every fish's first-joint CPG phase, rad.
+    pub phases: Vec<f64>,
+    /// Neighbour pairs (i < j).
+    pub pairs: Vec<[usize; 2]>,
+    /// (phi_i1 - phi_j1) mod 2 pi per pair, rad (antiphase: pi).
+    pub differences: Vec<f64>,
+    /// Max over pairs of the antiphase error, rad.
+    pub max_error: f64,
+}
+
+/// `/link/tx`: one frame the host put on the radio.
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
+pub struct LinkPacket {
+    /// Simulated time of transmission.
+    pub timestamp: Time,
+    /// Source address.
+    pub src: u8,
+    /// Destination address.
+    pub dst: u8,
+    /// Sequence number.
+    pub seq: u8,
+    /// Header flags.
+    pub flags: u8,
+    /// Session epoch.
+    pub epoch: u8,
+    /// Message name (`SET_GAIT`, `STOP`, ...).
+    pub message: String,
+    /// The message's decoded fields (as `shoal link decode --json`).
+    pub fields: BTreeMap<String, serde_json::Value>,
+    /// The frame as sent on the wire, hex.
+    pub wire_hex: String,
+}
+
+impl LinkPacket {
+    /// The logged form of `p` sent at `t_ns`.
+    pub fn new(t_ns: u64, p: &shoal_link::Packet) -> Result<Self, SimError> {
+        let mut fields: BTreeMap<String, serde_json::Value> =
+            match shoal_link::json::message_to_json(&p.message) {
+                serde_json::Value::Object(m) => m.into_iter().collect(),
+                _ => BTreeMap::new(),
+            };
+        let message = match fields.remove("type") {
+            Some(serde_json::Value::String(s)) => s,
+            _ => String::new(),
+        };
+        let mut buf = [0u8; shoal_link::MAX_WIRE];
+        let n = p
+            .encode(&mut buf)
+            .map_err(|e| SimError::Peer(format!("link: {e}")))?;
+        Ok(Self {
+            timestamp: Time::from_ns(t_ns),
+            src: p.header.src,
+            dst: p.header.dst,
+            seq: p.header.seq,
+            flags: p.header.flags,
+            epoch: p.header.epoch,
+            message,
+            fields,
+            wire_hex: shoal_link::json::to_hex(&buf[..n]),
+        })
+    }
+}
 
 fn ns(t: f64) -> u64 {
     (t.max(0.0) * 1e9).round() as u64
 }
 
-fn link_err(e: shoal_link::Error) -> SimError {
-    SimError::Peer(format!("link: {e}"))
+fn stamp(t: u64) -> Option<Timestamp> {
+    Some(Timestamp::new(
+        (t / 1_000_000_000) as u32,
+        (t % 1_000_000_000) as u32,
+    ))
 }
 
-fn colour(i: usize) -> foxglove::Color {
+fn fox(e: foxglove::FoxgloveError) -> SimError {
+    SimError::Peer(format!("MCAP log: {e}"))
+}
+
+fn rgba(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
+    Some(Color { r, g, b, a })
+}
+
+fn colour(i: usize, a: f64) -> Option<Color> {
     const C: [[f64; 3]; 8] = [
         [0.12, 0.47, 0.71],
         [1.0, 0.5, 0.05],
@@ -34,36 +209,74 @@ fn colour(i: usize) -> foxglove::Color {
         [0.09, 0.75, 0.81],
     ];
     let c = C[i % C.len()];
-    foxglove::Color {
-        r: c[0],
-        g: c[1],
-        b: c[2],
-        a: 1.0,
-    }
+    rgba(c[0], c[1], c[2], a)
 }
 
-fn pt(p: [f64; 2]) -> foxglove::Vector3 {
-    foxglove::Vector3 {
+fn pt(p: [f64; 2]) -> Point3 {
+    Point3 {
         x: p[0],
         y: p[1],
         z: 0.0,
     }
 }
 
+fn v3(x: f64, y: f64, z: f64) -> Option<Vector3> {
+    Some(Vector3 { x, y, z })
+}
+
+fn yaw(h: f64) -> Option<Quaternion> {
+    Some(Quaternion {
+        x: 0.0,
+        y: 0.0,
+        z: (h / 2.0).sin(),
+        w: (h / 2.0).cos(),
+    })
+}
+
+fn pose(x: f64, y: f64, z: f64, h: f64) -> Option<Pose> {
+    Some(Pose {
+        position: v3(x, y, z),
+        orientation: yaw(h),
+    })
+}
+
 fn line(
-    points: Vec<foxglove::Vector3>,
+    kind: line_primitive::Type,
+    points: Vec<Point3>,
     thickness: f64,
-    color: foxglove::Color,
-) -> foxglove::LinePrimitive {
-    foxglove::LinePrimitive {
-        kind: 0,
-        pose: foxglove::Pose::planar(0.0, 0.0, 0.0),
+    color: Option<Color>,
+) -> LinePrimitive {
+    LinePrimitive {
+        r#type: kind as i32,
+        pose: pose(0.0, 0.0, 0.0, 0.0),
         thickness,
         scale_invariant: false,
         points,
         color,
         ..Default::default()
     }
+}
+
+fn entity(t: u64, id: String) -> SceneEntity {
+    SceneEntity {
+        timestamp: stamp(t),
+        frame_id: "tank".into(),
+        id,
+        ..Default::default()
+    }
+}
+
+fn kv(key: &str, value: String) -> KeyValuePair {
+    KeyValuePair {
+        key: key.into(),
+        value,
+    }
+}
+
+fn wrap(a: f64) -> f64 {
+    let tau = std::f64::consts::TAU;
+    let r = a.rem_euclid(tau);
+    if r > std::f64::consts::PI { r - tau } else { r }
 }
 
 /// Trail length in the scene (frames).
@@ -73,290 +286,386 @@ const TRAIL_EVERY: usize = 10;
 /// Trail points are every this many frames.
 const TRAIL_STRIDE: usize = 5;
 
-/// Writes the run's MCAP log to any seekable writer.
-pub fn write_mcap<W: std::io::Write + std::io::Seek>(out: &RunOutput, w: W) -> Result<W, SimError> {
-    let mut log = McapLogger::new(w).map_err(link_err)?;
-    let tf = log
-        .add_foxglove_channel("/tf", foxglove::Schema::FrameTransform)
-        .map_err(link_err)?;
-    let scene = log
-        .add_foxglove_channel("/scene", foxglove::Schema::SceneUpdate)
-        .map_err(link_err)?;
-    let events = log
-        .add_foxglove_channel("/events", foxglove::Schema::Log)
-        .map_err(link_err)?;
-    let nfish = out.frames.first().map(|f| f.fish.len()).unwrap_or(0);
-    let state_schema = json!({
-        "type": "object",
-        "properties": {
-            "timestamp": {"type": "object"},
-            "joints": {"type": "array", "items": {"type": "number"}},
-            "targets": {"type": "array", "items": {"type": "number"}},
-            "phases": {"type": "array", "items": {"type": "number"}},
-            "nu": {"type": "number"}, "x": {"type": "number"},
-            "com": {"type": "array", "items": {"type": "number"}}
+/// The channels of one log, all in its own context.
+struct Channels {
+    tf: Channel<FrameTransform>,
+    scene: Channel<SceneUpdate>,
+    events: Channel<Log>,
+    obstacle: Channel<PosesInFrame>,
+    state: Vec<Channel<FishState>>,
+    camera: Vec<Channel<CameraObservation>>,
+    formation: Channel<FormationPhases>,
+    link_tx: Channel<LinkPacket>,
+}
+
+impl Channels {
+    fn new(ctx: &Arc<Context>, nfish: usize) -> Self {
+        Self {
+            tf: ctx.channel_builder("/tf").build(),
+            scene: ctx.channel_builder("/scene").build(),
+            events: ctx.channel_builder("/events").build(),
+            obstacle: ctx.channel_builder("/obstacle").build(),
+            state: (0..nfish)
+                .map(|i| json_channel(ctx, &format!("/fish_{i}/state"), "shoal.sim.FishState"))
+                .collect(),
+            camera: (0..nfish)
+                .map(|i| {
+                    json_channel(
+                        ctx,
+                        &format!("/fish_{i}/camera"),
+                        "shoal.sim.CameraObservation",
+                    )
+                })
+                .collect(),
+            formation: json_channel(ctx, "/formation/phases", "shoal.sim.FormationPhases"),
+            link_tx: json_channel(ctx, "/link/tx", "shoal.link.Packet"),
         }
-    });
-    let cam_schema = json!({
-        "type": "object",
-        "properties": {
-            "timestamp": {"type": "object"},
-            "x": {"type": "number"}, "y": {"type": "number"},
-            "heading": {"type": "number"}, "speed": {"type": "number"}
-        }
-    });
-    let mut state: Vec<ChannelId> = Vec::new();
-    let mut cam: Vec<ChannelId> = Vec::new();
-    for i in 0..nfish {
-        state.push(
-            log.add_channel(
-                &format!("/fish_{i}/state"),
-                "shoal.sim.FishState",
-                &state_schema,
-            )
-            .map_err(link_err)?,
-        );
-        cam.push(
-            log.add_channel(
-                &format!("/fish_{i}/camera"),
-                "shoal.sim.Observation",
-                &cam_schema,
-            )
-            .map_err(link_err)?,
-        );
     }
-    let obstacle_ch = log
-        .add_foxglove_channel("/obstacle", foxglove::Schema::PosesInFrame)
-        .map_err(link_err)?;
-    let formation_ch = match &out.formation {
-        Some(_) => Some(
-            log.add_channel(
-                "/formation/phases",
-                "shoal.sim.FormationPhases",
-                &json!({
-                    "type": "object",
-                    "properties": {
-                        "timestamp": {"type": "object"},
-                        "phases": {"type": "array", "items": {"type": "number"}},
-                        "pairs": {"type": "array", "items": {"type": "array"}},
-                        "differences": {"type": "array", "items": {"type": "number"}},
-                        "max_error": {"type": "number"}
-                    }
-                }),
-            )
-            .map_err(link_err)?,
+}
+
+/// A JSON channel of `T` whose schema is schemars' for `T` (through the
+/// SDK's `Encode`), named `name` rather than by the Rust path.
+fn json_channel<T: Encode>(ctx: &Arc<Context>, topic: &str, name: &str) -> Channel<T> {
+    let schema = T::get_schema().map(|mut s| {
+        s.name = name.to_string();
+        s
+    });
+    ctx.channel_builder(topic).schema(schema).build()
+}
+
+/// Writes the run's MCAP log to any seekable writer.
+pub fn write_mcap<W: Write + Seek + Send + 'static>(out: &RunOutput, w: W) -> Result<W, SimError> {
+    let ctx = Context::new();
+    let options = McapWriteOptions::default().profile(PROFILE);
+    let writer = ctx
+        .mcap_writer_with_options(options)
+        .create(w)
+        .map_err(fox)?;
+    let meta: BTreeMap<String, String> = [
+        ("scenario".to_string(), out.summary.kind.clone()),
+        ("seed".to_string(), out.summary.seed.to_string()),
+        (
+            "shoal_version".to_string(),
+            env!("CARGO_PKG_VERSION").to_string(),
         ),
-        None => None,
-    };
-    // Merge the streams in time order (frames, camera, events), frames first
-    // at equal times, so that the file is sorted by log time.
-    let mut cam_i = 0;
-    let mut ev_i = 0;
-    let mut tx_i = 0;
-    let static_entities = static_scene(out);
+        (
+            "simulated_time_s".to_string(),
+            out.summary.sim_time_s.to_string(),
+        ),
+    ]
+    .into_iter()
+    .collect();
+    writer.write_metadata("shoal", meta).map_err(fox)?;
+    let nfish = out.frames.first().map(|f| f.fish.len()).unwrap_or(0);
+    let ch = Channels::new(&ctx, nfish);
+    log_run(out, &ch)?;
+    writer.close().map_err(fox)
+}
+
+/// Logs every message of `out` in time order (at equal times the events,
+/// link frames and camera observations before the frame). The SDK's
+/// `log_with_time` returns no error (the SDK reports a failed write through
+/// `tracing`); a broken writer fails again, and is reported, on close.
+fn log_run(out: &RunOutput, ch: &Channels) -> Result<(), SimError> {
+    let mut merged = Merge::default();
+    // The latest camera observation of each fish (for the scene).
+    let mut last_obs: Vec<Option<crate::camera::Observation>> = vec![None; nfish_of(out)];
     for (fi, f) in out.frames.iter().enumerate() {
         let t = ns(f.t);
-        while ev_i < out.events.len() && ns(out.events[ev_i].t) <= t {
-            let e = &out.events[ev_i];
-            let level = if e.kind == "timeout" || e.kind == "warning" {
-                3
-            } else {
-                2
-            };
-            log.log(events, ns(e.t), level, &e.kind, &e.text)
-                .map_err(link_err)?;
-            ev_i += 1;
-        }
-        while tx_i < out.link_tx.len() && out.link_tx[tx_i].0 <= t {
-            let (at, p) = &out.link_tx[tx_i];
-            log.log_packet("/link/tx", *at, p).map_err(link_err)?;
-            tx_i += 1;
-        }
-        while cam_i < out.camera.len() && ns(out.camera[cam_i].t) <= t {
-            let o = &out.camera[cam_i];
-            if let Some(&ch) = cam.get(o.fish) {
-                log.write_json(
-                    ch,
-                    ns(o.t),
-                    &json!({"timestamp": foxglove::Time::from_ns(ns(o.t)), "x": o.x, "y": o.y,
-                            "heading": o.heading, "speed": o.speed}),
-                )
-                .map_err(link_err)?;
-            }
-            cam_i += 1;
-        }
+        merged.drain(out, ch, t, fi, &mut last_obs)?;
         for (i, fish) in f.fish.iter().enumerate() {
-            log.write(
-                tf,
+            ch.tf.log_with_time(
+                &FrameTransform {
+                    timestamp: stamp(t),
+                    parent_frame_id: "tank".into(),
+                    child_frame_id: format!("fish_{i}"),
+                    translation: v3(fish.pose.x, fish.pose.y, 0.0),
+                    rotation: yaw(fish.pose.heading),
+                },
                 t,
-                &foxglove::FrameTransform::planar(
+            );
+            if let Some(c) = ch.state.get(i) {
+                c.log_with_time(
+                    &FishState {
+                        timestamp: Time::from_ns(t),
+                        fish: i,
+                        x: fish.pose.x,
+                        y: fish.pose.y,
+                        heading: fish.pose.heading,
+                        joints: fish.joints,
+                        targets: fish.targets,
+                        phases: fish.phases,
+                        nu: fish.command.0,
+                        direction: fish.command.1,
+                        com: fish.com,
+                    },
                     t,
-                    "tank",
-                    &format!("fish_{i}"),
-                    fish.pose.x,
-                    fish.pose.y,
-                    fish.pose.heading,
-                ),
-            )
-            .map_err(link_err)?;
-            log.write_json(
-                state[i],
-                t,
-                &json!({"timestamp": foxglove::Time::from_ns(t), "joints": fish.joints,
-                        "targets": fish.targets, "phases": fish.phases,
-                        "nu": fish.command.0, "x": fish.command.1, "com": fish.com}),
-            )
-            .map_err(link_err)?;
+                );
+            }
         }
-        if let (Some(ch), Some(rec)) = (formation_ch, &out.formation)
+        if let Some(rec) = &out.formation
             && fi < rec.errors.len()
         {
             let np = rec.pairs.len();
-            let phases: Vec<f64> = f.fish.iter().map(|x| x.phases[0]).collect();
-            log.write_json(
-                ch,
+            ch.formation.log_with_time(
+                &FormationPhases {
+                    timestamp: Time::from_ns(t),
+                    phases: f.fish.iter().map(|x| x.phases[0]).collect(),
+                    pairs: rec.pairs.clone(),
+                    differences: rec.differences[fi * np..(fi + 1) * np].to_vec(),
+                    max_error: rec.errors[fi],
+                },
                 t,
-                &json!({"timestamp": foxglove::Time::from_ns(t), "phases": phases,
-                        "pairs": rec.pairs, "differences": &rec.differences[fi * np..(fi + 1) * np],
-                        "max_error": rec.errors[fi]}),
-            )
-            .map_err(link_err)?;
+            );
         }
         if let Some(p) = f.obstacle {
-            log.write(
-                obstacle_ch,
-                t,
-                &foxglove::PosesInFrame {
-                    timestamp: foxglove::Time::from_ns(t),
+            ch.obstacle.log_with_time(
+                &PosesInFrame {
+                    timestamp: stamp(t),
                     frame_id: "tank".into(),
-                    poses: vec![foxglove::Pose::planar(p.x, p.y, p.heading)],
+                    poses: pose(p.x, p.y, 0.0, p.heading).into_iter().collect(),
                 },
-            )
-            .map_err(link_err)?;
+                t,
+            );
         }
-        // The scene: static parts, obstacle, fish outlines and trails.
-        let mut entities = static_entities.clone();
-        for e in entities.iter_mut() {
-            e.timestamp = foxglove::Time::from_ns(t);
-        }
-        if let (Some(p), Some((ob, _))) = (f.obstacle, &out.obstacle) {
-            entities.push(foxglove::SceneEntity {
-                timestamp: foxglove::Time::from_ns(t),
-                frame_id: "tank".into(),
-                id: "obstacle".into(),
-                cubes: vec![foxglove::ShapePrimitive {
-                    pose: foxglove::Pose::planar(p.x, p.y, p.heading),
-                    size: foxglove::Vector3 {
-                        x: ob.thickness,
-                        y: ob.length,
-                        z: ob.height,
-                    },
-                    color: foxglove::Color {
-                        r: 0.55,
-                        g: 0.3,
-                        b: 0.1,
-                        a: 1.0,
-                    },
-                }],
-                ..Default::default()
-            });
-        }
-        let trail_due = fi % TRAIL_EVERY == 0 || fi + 1 == out.frames.len();
-        let from = fi.saturating_sub(TRAIL);
-        for (i, fish) in f.fish.iter().enumerate() {
-            if trail_due {
-                let trail: Vec<_> = out.frames[from..=fi]
-                    .iter()
-                    .step_by(TRAIL_STRIDE)
-                    .filter_map(|g| g.fish.get(i).map(|x| pt([x.pose.x, x.pose.y])))
-                    .collect();
-                let mut faded = colour(i);
-                faded.a = 0.5;
-                entities.push(foxglove::SceneEntity {
-                    timestamp: foxglove::Time::from_ns(t),
-                    frame_id: "tank".into(),
-                    id: format!("fish_{i}_trail"),
-                    lines: vec![line(trail, 0.005, faded)],
-                    ..Default::default()
-                });
-            }
-            entities.push(foxglove::SceneEntity {
-                timestamp: foxglove::Time::from_ns(t),
-                frame_id: "tank".into(),
-                id: format!("fish_{i}"),
-                lines: vec![line(
-                    fish.outline.iter().map(|&p| pt(p)).collect(),
-                    0.02,
-                    colour(i),
-                )],
-                ..Default::default()
-            });
-        }
-        log.write(
-            scene,
-            t,
-            &foxglove::SceneUpdate {
-                deletions: vec![],
-                entities,
-            },
-        )
-        .map_err(link_err)?;
+        ch.scene.log_with_time(&scene(out, fi, &last_obs), t);
     }
-    while ev_i < out.events.len() {
-        let e = &out.events[ev_i];
-        log.log(events, ns(e.t), 2, &e.kind, &e.text)
-            .map_err(link_err)?;
-        ev_i += 1;
-    }
-    for (at, p) in &out.link_tx[tx_i..] {
-        log.log_packet("/link/tx", *at, p).map_err(link_err)?;
-    }
-    log.finish().map_err(link_err)
+    merged.drain(out, ch, u64::MAX, out.frames.len(), &mut last_obs)?;
+    Ok(())
 }
 
-fn static_scene(out: &RunOutput) -> Vec<foxglove::SceneEntity> {
-    let mut v = Vec::new();
-    let grey = foxglove::Color {
-        r: 0.4,
-        g: 0.4,
-        b: 0.4,
-        a: 1.0,
+/// Where the three event-like streams (events, link frames, camera
+/// observations) are: they are merged by time between frames, so that the
+/// file is sorted by log time (at equal times: events, link, camera, then
+/// the frame).
+#[derive(Default)]
+struct Merge {
+    ev: usize,
+    tx: usize,
+    cam: usize,
+}
+
+impl Merge {
+    /// Logs every pending item at or before `until` (ns); `fi` is the next
+    /// frame's index.
+    fn drain(
+        &mut self,
+        out: &RunOutput,
+        ch: &Channels,
+        until: u64,
+        fi: usize,
+        last_obs: &mut [Option<crate::camera::Observation>],
+    ) -> Result<(), SimError> {
+        loop {
+            let ev = out.events.get(self.ev).map(|e| ns(e.t));
+            let tx = out.link_tx.get(self.tx).map(|p| p.0);
+            let cam = out.camera.get(self.cam).map(|o| ns(o.t));
+            let next = [ev, tx, cam].into_iter().flatten().min();
+            match next {
+                Some(t) if t <= until => {
+                    if ev == Some(t) {
+                        log_event(ch, &out.events[self.ev]);
+                        self.ev += 1;
+                    } else if tx == Some(t) {
+                        let (at, p) = &out.link_tx[self.tx];
+                        ch.link_tx.log_with_time(&LinkPacket::new(*at, p)?, *at);
+                        self.tx += 1;
+                    } else {
+                        let o = &out.camera[self.cam];
+                        log_observation(out, ch, o, fi);
+                        if let Some(s) = last_obs.get_mut(o.fish) {
+                            *s = Some(*o);
+                        }
+                        self.cam += 1;
+                    }
+                }
+                _ => return Ok(()),
+            }
+        }
+    }
+}
+
+fn nfish_of(out: &RunOutput) -> usize {
+    out.frames.first().map(|f| f.fish.len()).unwrap_or(0)
+}
+
+fn log_event(ch: &Channels, e: &crate::run::Event) {
+    let level = if e.kind == "timeout" || e.kind == "warning" {
+        log::Level::Warning
+    } else {
+        log::Level::Info
     };
-    if let Some(t) = &out.tank {
-        let (l, w) = (t.length, t.width);
-        let mut lines = vec![line(
-            vec![
-                pt([0.0, 0.0]),
-                pt([l, 0.0]),
-                pt([l, w]),
-                pt([0.0, w]),
-                pt([0.0, 0.0]),
-            ],
-            t.wall,
+    let t = ns(e.t);
+    ch.events.log_with_time(
+        &Log {
+            timestamp: stamp(t),
+            level: level as i32,
+            message: e.text.clone(),
+            name: match e.fish {
+                Some(i) => format!("{} fish_{i}", e.kind),
+                None => e.kind.clone(),
+            },
+            file: String::new(),
+            line: 0,
+        },
+        t,
+    );
+}
+
+/// Logs observation `o`; `fi` is the first frame not before it (the true
+/// pose it is compared with, when at the same time).
+fn log_observation(out: &RunOutput, ch: &Channels, o: &crate::camera::Observation, fi: usize) {
+    let t = ns(o.t);
+    let truth = out
+        .frames
+        .get(fi)
+        .filter(|f| ns(f.t) == t)
+        .and_then(|f| f.fish.get(o.fish));
+    if let Some(c) = ch.camera.get(o.fish) {
+        c.log_with_time(
+            &CameraObservation {
+                timestamp: Time::from_ns(t),
+                fish: o.fish,
+                x: o.x,
+                y: o.y,
+                heading: o.heading,
+                speed: o.speed,
+                position_error: truth.map(|f| [o.x - f.pose.x, o.y - f.pose.y]),
+                heading_error: truth.map(|f| wrap(o.heading - f.pose.heading)),
+            },
+            t,
+        );
+    }
+}
+
+/// The scene at frame `fi`: tank, obstacle, fish bodies, trails and the
+/// latest camera observations.
+fn scene(out: &RunOutput, fi: usize, obs: &[Option<crate::camera::Observation>]) -> SceneUpdate {
+    let f = &out.frames[fi];
+    let t = ns(f.t);
+    let mut entities = Vec::new();
+    let grey = rgba(0.4, 0.4, 0.4, 1.0);
+    if let Some(tank) = &out.tank {
+        let (l, w) = (tank.length, tank.width);
+        let mut e = entity(t, "tank".into());
+        e.lines.push(line(
+            line_primitive::Type::LineLoop,
+            vec![pt([0.0, 0.0]), pt([l, 0.0]), pt([l, w]), pt([0.0, w])],
+            tank.wall,
             grey,
-        )];
+        ));
         if let Some((ob, start)) = &out.obstacle {
+            // The divider: two walls either side of the obstacle's gap.
             let wall = (w - ob.length - 0.02) / 2.0;
             let dx = start.x + ob.thickness / 4.0;
-            lines.push(line(
-                vec![pt([dx, 0.0]), pt([dx, wall])],
-                ob.thickness / 2.0,
-                grey,
-            ));
-            lines.push(line(
-                vec![pt([dx, w - wall]), pt([dx, w])],
+            e.lines.push(line(
+                line_primitive::Type::LineList,
+                vec![
+                    pt([dx, 0.0]),
+                    pt([dx, wall]),
+                    pt([dx, w - wall]),
+                    pt([dx, w]),
+                ],
                 ob.thickness / 2.0,
                 grey,
             ));
         }
-        v.push(foxglove::SceneEntity {
-            frame_id: "tank".into(),
-            id: "tank".into(),
-            lines,
-            ..Default::default()
+        e.metadata.push(kv("length_m", l.to_string()));
+        e.metadata.push(kv("width_m", w.to_string()));
+        entities.push(e);
+    }
+    if let (Some(p), Some((ob, _))) = (f.obstacle, &out.obstacle) {
+        let mut e = entity(t, "obstacle".into());
+        e.cubes.push(CubePrimitive {
+            pose: pose(p.x, p.y, ob.height / 2.0, p.heading),
+            size: v3(ob.thickness, ob.length, ob.height),
+            color: rgba(0.55, 0.3, 0.1, 1.0),
+        });
+        entities.push(e);
+    }
+    let trail_due = fi.is_multiple_of(TRAIL_EVERY) || fi + 1 == out.frames.len();
+    let from = fi.saturating_sub(TRAIL);
+    for (i, fish) in f.fish.iter().enumerate() {
+        if trail_due {
+            let trail: Vec<_> = out.frames[from..=fi]
+                .iter()
+                .step_by(TRAIL_STRIDE)
+                .filter_map(|g| g.fish.get(i).map(|x| pt([x.pose.x, x.pose.y])))
+                .collect();
+            let mut e = entity(t, format!("fish_{i}_trail"));
+            e.lines.push(line(
+                line_primitive::Type::LineStrip,
+                trail,
+                0.005,
+                colour(i, 0.5),
+            ));
+            entities.push(e);
+        }
+        entities.push(body(t, i, fish));
+        if let Some(o) = obs.get(i).copied().flatten() {
+            let mut e = entity(t, format!("fish_{i}_camera"));
+            e.spheres.push(SpherePrimitive {
+                pose: pose(o.x, o.y, 0.02, o.heading),
+                size: v3(0.03, 0.03, 0.03),
+                color: rgba(1.0, 1.0, 1.0, 0.8),
+            });
+            e.arrows.push(ArrowPrimitive {
+                pose: pose(o.x, o.y, 0.02, o.heading),
+                shaft_length: 0.08,
+                shaft_diameter: 0.006,
+                head_length: 0.03,
+                head_diameter: 0.015,
+                color: rgba(1.0, 1.0, 1.0, 0.8),
+            });
+            e.metadata.push(kv("t", o.t.to_string()));
+            entities.push(e);
+        }
+    }
+    SceneUpdate {
+        deletions: vec![],
+        entities,
+    }
+}
+
+/// One fish's body in the tank frame: the outline (nose, joints 1-3, fin
+/// root, trailing edge) as the head, the three links and the fin, spheres
+/// at the joints, the joint angles as metadata.
+fn body(t: u64, i: usize, fish: &FishFrame) -> SceneEntity {
+    let o = fish.outline;
+    let mut e = entity(t, format!("fish_{i}"));
+    // Head (nose to joint 1), thicker; links (joint 1 to fin root); fin.
+    e.lines.push(line(
+        line_primitive::Type::LineStrip,
+        vec![pt(o[0]), pt(o[1])],
+        0.04,
+        colour(i, 1.0),
+    ));
+    e.lines.push(line(
+        line_primitive::Type::LineStrip,
+        vec![pt(o[1]), pt(o[2]), pt(o[3]), pt(o[4])],
+        0.02,
+        colour(i, 1.0),
+    ));
+    e.lines.push(line(
+        line_primitive::Type::LineStrip,
+        vec![pt(o[4]), pt(o[5])],
+        0.01,
+        colour(i, 0.7),
+    ));
+    for p in &o[1..4] {
+        e.spheres.push(SpherePrimitive {
+            pose: pose(p[0], p[1], 0.0, 0.0),
+            size: v3(0.025, 0.025, 0.025),
+            color: rgba(0.1, 0.1, 0.1, 1.0),
         });
     }
-    v
+    for (k, a) in fish.joints.iter().enumerate() {
+        e.metadata
+            .push(kv(&format!("joint_{}", k + 1), format!("{a:.4}")));
+    }
+    e.metadata.push(kv("nu", fish.command.0.to_string()));
+    e.metadata.push(kv("direction", fish.command.1.to_string()));
+    e
 }
 
 /// Writes the MCAP log to a file.
@@ -364,6 +673,6 @@ pub fn write_mcap_file(out: &RunOutput, path: &str) -> Result<(), SimError> {
     let f = std::fs::File::create(path).map_err(|e| SimError::io(path, e))?;
     let w = std::io::BufWriter::new(f);
     let mut w = write_mcap(out, w)?;
-    std::io::Write::flush(&mut w).map_err(|e| SimError::io(path, e))?;
+    w.flush().map_err(|e| SimError::io(path, e))?;
     Ok(())
 }

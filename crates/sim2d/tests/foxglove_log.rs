@@ -1,0 +1,246 @@
+//! The run's MCAP log as Foxglove reads it (issue 13): every channel has a
+//! schema of the expected encoding, the JSON schemas are schemas Foxglove
+//! accepts (every array has `items`), every message decodes, the scene has
+//! the tank, the fish bodies and the obstacle, the file has its metadata
+//! record and profile, and the same seed gives the same bytes.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use foxglove::Decode;
+use foxglove::messages::{FrameTransform, Log, PosesInFrame, SceneUpdate};
+use serde_json::Value;
+use shoal_sim2d::scenario::ObstacleScenario;
+use shoal_sim2d::{FormationScenario, Quiet, RunOutput, Scenario, run};
+
+fn obstacle_run(seed: u64) -> RunOutput {
+    let cfg = ObstacleScenario {
+        number: 1,
+        fish: 3,
+        tasks: 1,
+        time_limit: 3.0,
+        ..Default::default()
+    };
+    let mut s = Scenario::obstacle(cfg, seed);
+    s.dt = 2e-3;
+    run(&s, &mut Quiet).unwrap()
+}
+
+fn formation_run() -> RunOutput {
+    let mut s = Scenario::formation(FormationScenario::default(), 2.0, 3);
+    s.log_period = 0.1;
+    run(&s, &mut Quiet).unwrap()
+}
+
+fn mcap_of(out: &RunOutput) -> Vec<u8> {
+    shoal_sim2d::log::write_mcap(out, std::io::Cursor::new(Vec::new()))
+        .unwrap()
+        .into_inner()
+}
+
+/// Every `"type": "array"` (or a type list with "array") has `items`.
+fn arrays_have_items(v: &Value, path: &str) {
+    match v {
+        Value::Object(m) => {
+            let is_array = match m.get("type") {
+                Some(Value::String(s)) => s == "array",
+                Some(Value::Array(a)) => a.iter().any(|x| x == "array"),
+                _ => false,
+            };
+            if is_array {
+                assert!(m.contains_key("items"), "array without items at {path}");
+            }
+            assert!(!m.contains_key("$ref"), "reference at {path}");
+            for (k, x) in m {
+                arrays_have_items(x, &format!("{path}/{k}"));
+            }
+        }
+        Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                arrays_have_items(x, &format!("{path}/{i}"));
+            }
+        }
+        _ => {}
+    }
+}
+
+const PROTOBUF: [(&str, &str); 4] = [
+    ("/tf", "foxglove.FrameTransform"),
+    ("/scene", "foxglove.SceneUpdate"),
+    ("/events", "foxglove.Log"),
+    ("/obstacle", "foxglove.PosesInFrame"),
+];
+
+/// Checks every channel and message of `bytes`; returns the message count
+/// per topic and the last scene's entity ids.
+fn check(bytes: &[u8]) -> (BTreeMap<String, usize>, BTreeSet<String>) {
+    let protobuf: BTreeMap<&str, &str> = PROTOBUF.into_iter().collect();
+    let mut counts = BTreeMap::new();
+    let mut last_scene = BTreeSet::new();
+    let mut last_t = 0;
+    for m in mcap::MessageStream::new(bytes).unwrap() {
+        let m = m.unwrap();
+        let topic = m.channel.topic.as_str();
+        let schema = m
+            .channel
+            .schema
+            .as_ref()
+            .expect("every channel has a schema");
+        assert!(m.log_time >= last_t, "{topic}: log times sorted");
+        last_t = m.log_time;
+        assert_eq!(m.publish_time, m.log_time, "{topic}: simulated time");
+        if let Some(name) = protobuf.get(topic) {
+            assert_eq!(m.channel.message_encoding, "protobuf", "{topic}");
+            assert_eq!(schema.encoding, "protobuf", "{topic}");
+            assert_eq!(schema.name, *name, "{topic}");
+            assert!(!schema.data.is_empty());
+            let d = &m.data[..];
+            match topic {
+                "/tf" => {
+                    let tf = FrameTransform::decode(d).unwrap();
+                    assert_eq!(tf.parent_frame_id, "tank");
+                }
+                "/scene" => {
+                    let s = SceneUpdate::decode(d).unwrap();
+                    last_scene = s.entities.iter().map(|e| e.id.clone()).collect();
+                    for e in &s.entities {
+                        assert_eq!(e.frame_id, "tank");
+                        assert_eq!(e.timestamp.unwrap().total_nanos(), m.log_time);
+                    }
+                }
+                "/events" => {
+                    let l = Log::decode(d).unwrap();
+                    assert!(!l.message.is_empty());
+                }
+                _ => {
+                    let p = PosesInFrame::decode(d).unwrap();
+                    assert_eq!(p.poses.len(), 1);
+                }
+            }
+        } else {
+            assert_eq!(m.channel.message_encoding, "json", "{topic}");
+            assert_eq!(schema.encoding, "jsonschema", "{topic}");
+            assert!(schema.name.starts_with("shoal."), "{}", schema.name);
+            let s: Value = serde_json::from_slice(&schema.data).expect("schema is JSON");
+            assert_eq!(s["type"], "object", "{topic}");
+            arrays_have_items(&s, topic);
+            let v: Value = serde_json::from_slice(&m.data).expect("message is JSON");
+            // Every property the schema requires is there, and the
+            // timestamp is Foxglove's {sec, nsec}.
+            for r in s["required"].as_array().unwrap() {
+                assert!(v.get(r.as_str().unwrap()).is_some(), "{topic}: {r}");
+            }
+            let ts = &v["timestamp"];
+            let t = ts["sec"].as_u64().unwrap() * 1_000_000_000 + ts["nsec"].as_u64().unwrap();
+            assert_eq!(t, m.log_time, "{topic}");
+        }
+        *counts.entry(topic.to_string()).or_insert(0) += 1;
+    }
+    (counts, last_scene)
+}
+
+fn header_and_metadata(bytes: &[u8]) -> (mcap::records::Header, Vec<mcap::records::Metadata>) {
+    let mut header = None;
+    let mut meta = Vec::new();
+    for r in mcap::read::LinearReader::new(bytes).unwrap() {
+        match r.unwrap() {
+            mcap::records::Record::Header(h) => header = Some(h),
+            mcap::records::Record::Metadata(m) => meta.push(m),
+            _ => {}
+        }
+    }
+    (header.unwrap(), meta)
+}
+
+#[test]
+fn obstacle_log_is_foxglove_readable_and_deterministic() {
+    let out = obstacle_run(2);
+    let bytes = mcap_of(&out);
+    let (counts, scene) = check(&bytes);
+    for topic in [
+        "/tf",
+        "/scene",
+        "/events",
+        "/obstacle",
+        "/link/tx",
+        "/fish_0/state",
+        "/fish_2/state",
+        "/fish_0/camera",
+        "/fish_2/camera",
+    ] {
+        assert!(
+            counts.get(topic).copied().unwrap_or(0) > 0,
+            "{topic}: {counts:?}"
+        );
+    }
+    assert_eq!(counts["/scene"], out.frames.len());
+    assert_eq!(counts["/tf"], 3 * out.frames.len());
+    assert_eq!(counts["/events"], out.events.len());
+    assert_eq!(counts["/link/tx"], out.link_tx.len());
+    let camera: usize = (0..3).map(|i| counts[&format!("/fish_{i}/camera")]).sum();
+    assert_eq!(camera, out.camera.len());
+    // The last scene (trails are rewritten on it): tank, obstacle, each
+    // fish's body, trail and camera observation.
+    for id in ["tank", "obstacle"] {
+        assert!(scene.contains(id), "{scene:?}");
+    }
+    for i in 0..3 {
+        for id in [
+            format!("fish_{i}"),
+            format!("fish_{i}_trail"),
+            format!("fish_{i}_camera"),
+        ] {
+            assert!(scene.contains(&id), "{id}: {scene:?}");
+        }
+    }
+    // Header, profile, metadata: nothing from the wall clock.
+    let (header, meta) = header_and_metadata(&bytes);
+    assert_eq!(header.profile, shoal_sim2d::log::PROFILE);
+    assert!(header.library.contains("foxglove"), "{}", header.library);
+    assert_eq!(meta.len(), 1);
+    assert_eq!(meta[0].name, "shoal");
+    assert_eq!(meta[0].metadata["scenario"], "obstacle");
+    assert_eq!(meta[0].metadata["seed"], "2");
+    assert_eq!(meta[0].metadata["shoal_version"], env!("CARGO_PKG_VERSION"));
+    // Same output, same bytes; same seed (a new run), same bytes.
+    assert!(bytes == mcap_of(&out), "same output, other bytes");
+    assert!(bytes == mcap_of(&obstacle_run(2)), "same seed, other bytes");
+}
+
+#[test]
+fn formation_log_has_the_phase_channel() {
+    let out = formation_run();
+    let bytes = mcap_of(&out);
+    let (counts, _) = check(&bytes);
+    assert_eq!(counts["/formation/phases"], out.frames.len());
+    let pairs = out.formation.as_ref().unwrap().pairs.len();
+    let m = mcap::MessageStream::new(&bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .find(|m| m.channel.topic == "/formation/phases")
+        .unwrap();
+    let v: Value = serde_json::from_slice(&m.data).unwrap();
+    assert_eq!(v["differences"].as_array().unwrap().len(), pairs);
+    assert_eq!(v["pairs"].as_array().unwrap().len(), pairs);
+    let (_, meta) = header_and_metadata(&bytes);
+    assert_eq!(meta[0].metadata["scenario"], "formation");
+}
+
+#[test]
+fn json_schemas_are_generated_and_complete() {
+    use foxglove::Encode;
+    use shoal_sim2d::log::{CameraObservation, FishState, FormationPhases, LinkPacket};
+    for schema in [
+        FishState::get_schema(),
+        CameraObservation::get_schema(),
+        FormationPhases::get_schema(),
+        LinkPacket::get_schema(),
+    ] {
+        let schema = schema.unwrap();
+        assert_eq!(schema.encoding, "jsonschema");
+        let v: Value = serde_json::from_slice(&schema.data).unwrap();
+        assert_eq!(v["$schema"], "http://json-schema.org/draft-07/schema#");
+        arrays_have_items(&v, &schema.name);
+        assert_eq!(v["properties"]["timestamp"]["type"], "object");
+        assert!(v["properties"]["timestamp"]["properties"]["nsec"].is_object());
+    }
+}
