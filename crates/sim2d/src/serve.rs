@@ -695,10 +695,16 @@ impl Port {
         if self.fish.len() > 1 {
             // Whole host frames only (up to the last delimiter), the rest
             // held: the fish's frames are spliced in at a frame boundary.
+            // More than a frame's worth without a delimiter is no frame:
+            // it goes to the fish (whose decoders drop it) rather than
+            // growing here.
             let mut all = std::mem::take(&mut self.held);
             all.extend_from_slice(&self.rx);
             let cut = all.iter().rposition(|&b| b == 0).map_or(0, |k| k + 1);
             self.held = all.split_off(cut);
+            if self.held.len() > 2 * MAX_WIRE {
+                all.append(&mut self.held);
+            }
             self.rx = all;
         }
         Ok(())
@@ -1594,6 +1600,28 @@ y = 0.5
         // every 40 ms up to 400 ms.
         assert_eq!(sum.steps, 200);
         assert_eq!(sum.frames_sent, 11);
+    }
+
+    #[test]
+    fn garbage_without_delimiters_is_not_held_and_a_command_still_gets_through() {
+        let mut s = server(GOTO, RadioLayout::Shared);
+        let path = s.radios()[0].path.clone();
+        {
+            let mut host = shoal_link::transport::SerialTransport::open(
+                &path,
+                115_200,
+                Duration::from_millis(1),
+            )
+            .unwrap();
+            use shoal_link::transport::Transport;
+            // 3000 bytes without a frame delimiter, then whole frames.
+            host.write_all(&[0x55; 3000]).unwrap();
+            for _ in 0..200 {
+                s.step().unwrap();
+                assert!(s.ports[0].held.len() <= 2 * MAX_WIRE + 1024);
+            }
+        }
+        command_over_the_pty(&mut s, 0, 3);
     }
 
     #[test]
