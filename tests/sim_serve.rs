@@ -344,6 +344,20 @@ fn bad_serve_command_lines_fail_with_one_line_before_anything_starts() {
         "poses-to",
     );
     one_line_usage_error(&["sim", "--serve", sc], "--poses-to");
+    // The on-board coupling's options need a formation scenario, and a
+    // formation's gamma must be finite.
+    for opt in [&["--gamma", "2"][..], &["--rate", "4"], &["--uncoupled"]] {
+        let mut args = vec!["sim", "--serve", sc, "--poses-to", to];
+        args.extend_from_slice(opt);
+        one_line_usage_error(&args, "formation's on-board coupling");
+    }
+    let pair = dir.join("pair.toml");
+    std::fs::write(&pair, PAIR).unwrap();
+    let pair = pair.to_str().unwrap();
+    one_line_usage_error(
+        &["sim", "--serve", pair, "--poses-to", to, "--gamma", "nan"],
+        "--gamma must be finite",
+    );
     // Options of the other modes are errors with --serve, and --serve's own
     // options are errors without it.
     one_line_usage_error(
