@@ -19,6 +19,10 @@ fn main() -> ExitCode {
     };
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
+        Err(err @ cli::CliError::Interrupted(_)) => {
+            eprintln!("shoal: {}", cli::one_line(&err));
+            ExitCode::from(130)
+        }
         Err(err) => {
             eprintln!("shoal: error: {}", cli::one_line(&err));
             ExitCode::from(2)

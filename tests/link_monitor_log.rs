@@ -44,9 +44,16 @@ fn frame(k: u32) -> Vec<u8> {
     buf[..n].to_vec()
 }
 
-/// The frame number of a JSON packet (the monitor's line or a logged message).
+/// The frame number of a JSON packet: the monitor's line (`message` is the
+/// decoded message) or a logged `shoal.link.Packet` (`message` is its name,
+/// `fields` its fields).
 fn number(v: &Value) -> u32 {
-    v["seq"].as_u64().unwrap() as u32 | (v["message"]["status"].as_u64().unwrap() as u32) << 8
+    let fields = if v["message"].is_string() {
+        &v["fields"]
+    } else {
+        &v["message"]
+    };
+    v["seq"].as_u64().unwrap() as u32 | (fields["status"].as_u64().unwrap() as u32) << 8
 }
 
 struct Run {
@@ -160,7 +167,15 @@ fn numbers<'a>(messages: impl Iterator<Item = mcap::Message<'a>>) -> Vec<u32> {
     messages
         .map(|m| {
             assert_eq!(m.channel.topic, "/link/rx");
-            number(&serde_json::from_slice(&m.data).unwrap())
+            assert_eq!(m.channel.message_encoding, "json");
+            let s = m.channel.schema.as_ref().unwrap();
+            assert_eq!(
+                (s.name.as_str(), s.encoding.as_str()),
+                ("shoal.link.Packet", "jsonschema")
+            );
+            let v: Value = serde_json::from_slice(&m.data).unwrap();
+            assert_eq!(v["message"], "heartbeat");
+            number(&v)
         })
         .collect()
 }

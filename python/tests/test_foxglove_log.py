@@ -107,3 +107,51 @@ def test_every_message_decodes_with_the_official_schemas(default_log: str) -> No
         assert {kv.key for kv in body.metadata} >= {"joint_1", "joint_2", "joint_3"}
         assert len(ents[f + "_trail"].lines[0].points) > 1
         assert len(ents[f + "_camera"].arrows) == 1
+
+
+def _leaves(node: Any) -> list:
+    """The panel ids of a Foxglove mosaic layout tree."""
+    if isinstance(node, str):
+        return [node]
+    return _leaves(node["first"]) + _leaves(node["second"])
+
+
+def test_the_shipped_layout_names_what_the_logs_have(default_log: str, tmp_path) -> None:
+    """docs/foxglove-layout.json by the app's own rules for a layout: every
+    panel of the mosaic tree has its config and every config a place in the
+    tree; the panel types are Foxglove's; every topic a panel reads is a
+    channel of the default run's log or of a formation run's; every message
+    path a plot draws resolves in a message of its channel."""
+    import os
+    import re
+
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    with open(os.path.join(root, "docs", "foxglove-layout.json")) as f:
+        layout = json.load(f)
+    panels = _leaves(layout["layout"])
+    assert sorted(panels) == sorted(layout["configById"]), "tree and configs differ"
+    assert {p.split("!")[0] for p in panels} <= {"3D", "Plot", "RosOut", "RawMessages"}
+    formation = str(tmp_path / "formation.mcap")
+    sim.run(sim.formation(duration=3.0, log_period=0.1), mcap=formation)
+    first: Dict[str, Any] = {}
+    for path in (default_log, formation):
+        with open(path, "rb") as f:
+            for _, channel, message in make_reader(f).iter_messages():
+                if channel.topic not in first and channel.message_encoding == "json":
+                    first[channel.topic] = json.loads(message.data)
+                first.setdefault(channel.topic, None)
+    cfg = layout["configById"]
+    read = set(cfg["3D!shoal-tank"]["topics"])
+    read.add(cfg["RosOut!shoal-events"]["topicToRender"])
+    read.add(cfg["RawMessages!shoal-raw"]["topicPath"])
+    assert read <= set(first), read - set(first)
+    for pid in (p for p in panels if p.startswith("Plot!")):
+        for item in cfg[pid]["paths"]:
+            topic, _, field = item["value"].partition(".")
+            assert topic in first and first[topic] is not None, item
+            v = first[topic]
+            for name, idx in re.findall(r"(\w+)(?:\[(\d+)\])?", field):
+                v = v[name]
+                if idx:
+                    v = v[int(idx)]
+            assert isinstance(v, (int, float)), item

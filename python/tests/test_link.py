@@ -216,7 +216,7 @@ def test_simulated_session_logged_to_mcap_reads_back(tmp_path):
     assert {"/link/rx", "/events", "/fish_1/telemetry", "/fish_2/telemetry"} <= topics
     schemas = {c.topic: s for s, c, _ in msgs}
     assert schemas["/events"].name == "foxglove.Log"
-    assert schemas["/events"].encoding == "jsonschema"
+    assert schemas["/events"].encoding == "protobuf"  # Foxglove's own schema
     assert schemas["/fish_1/telemetry"].name == "shoal.Telemetry"
     json.loads(schemas["/fish_1/telemetry"].data)  # a JSON schema document
     tel = [
@@ -233,11 +233,13 @@ def test_simulated_session_logged_to_mcap_reads_back(tmp_path):
     assert by_t[3_900_000_000]["nu"] == pytest.approx(2.0, abs=0.02)
     assert by_t[8_000_000_000]["mode"] == "safe"
     rx = [json.loads(m.data) for _, c, m in msgs if c.topic == "/link/rx"]
-    kinds = {p["message"]["type"] for p in rx}
+    kinds = {p["message"] for p in rx}
     assert {"heartbeat", "ack", "feedback", "phase"} <= kinds
     assert all(bytes.fromhex(p["wire_hex"])[0] == 0 for p in rx)
-    logs = [json.loads(m.data) for _, c, m in msgs if c.topic == "/events"]
-    assert any("mode safe" in e["message"] for e in logs)
+    from foxglove_schemas_protobuf.Log_pb2 import Log
+
+    logs = [Log.FromString(m.data) for _, c, m in msgs if c.topic == "/events"]
+    assert any("mode safe" in e.message for e in logs)
     assert summary is not None and summary.statistics.message_count == len(msgs)
     # Deterministic: the same inputs give the same bytes.
     path2 = tmp_path / "again.mcap"

@@ -3,7 +3,8 @@
 //! an MCAP replay) and the fish's radio (one serial port with addressed
 //! fish, or one port per fish). Everything is checked and opened before the
 //! first command; Ctrl-C or SIGTERM stops every fish (STOP acknowledged,
-//! retried) and closes the log.
+//! retried) and closes the log. `--live [ADDR]` serves the log's channels
+//! over the Foxglove WebSocket protocol while the loop runs.
 
 use std::path::Path;
 use std::sync::Arc;
@@ -11,6 +12,7 @@ use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
 use clap::Args;
+use shoal_control::log::ControlLog;
 use shoal_control::poses::{McapReplay, PoseFeedConfig, PoseSource, ReplaySpeed, UdpPoses};
 use shoal_control::radio::{LinkRadio, RadioConfig};
 use shoal_control::rt::{LoopConfig, run};
@@ -19,6 +21,7 @@ use shoal_control::{
     Addressed, Controller, Event, FishPort, Frame, PosesSpec, Progress, RadioSpec, Scenario,
     Telemetry,
 };
+use shoal_link::live::{LiveAddr, LiveError};
 
 use super::{CliError, CliResult};
 
@@ -40,9 +43,20 @@ pub struct ControlArgs {
     #[arg(long)]
     pub poses: Option<String>,
     /// Write the MCAP log (observations, commands, link events, loop
-    /// timing) here.
+    /// timing) here; a hard kill loses at most its last half second.
     #[arg(long, short = 'o')]
     pub log: Option<String>,
+    /// Live view: serve the log's channels over the Foxglove WebSocket
+    /// protocol at ADDR (`PORT`, `HOST:PORT` or `HOST`; default
+    /// 127.0.0.1:8765; port 0: any free port, printed), with or without
+    /// `--log`.
+    #[arg(
+        long,
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:8765",
+        value_name = "ADDR"
+    )]
+    pub live: Option<String>,
     /// Write a PNG of the fish's (and the obstacle's) paths as the camera
     /// saw them here, when the run ends.
     #[arg(long)]
@@ -270,24 +284,35 @@ pub fn run_control(a: ControlArgs) -> CliResult {
     if let Some(p) = &a.png {
         check_writable("--png", p)?;
     }
+    let live: Option<LiveAddr> = a
+        .live
+        .as_deref()
+        .map(|s| {
+            s.parse()
+                .map_err(|e: LiveError| CliError::Usage(e.to_string()))
+        })
+        .transpose()?;
     // Everything that can fail is opened before anything moves: the pose
     // source, then the radio (a missing device is a one-line error), then
-    // the log.
+    // the log and the live view (a run that fails before it starts leaves
+    // no log behind).
     let mut poses = pose_source(&pose_in, &fish)?;
     let mut radio = match &radio_in {
         RadioInput::Shared(dev) => LinkRadio::open_shared(dev, &fish, rcfg),
         RadioInput::PerFish(ports) => LinkRadio::open_per_fish(ports, rcfg),
     }
     .map_err(|e| usage("--radio", e))?;
-    let mut log = match &a.log {
-        Some(p) => Some(shoal_control::log::ControlLog::create(p).map_err(|e| usage("--log", e))?),
-        None => None,
+    let mut log = match (&a.log, &live) {
+        (Some(p), _) => Some(ControlLog::create(p).map_err(|e| usage("--log", e))?),
+        (None, Some(_)) => Some(ControlLog::without_file()),
+        (None, None) => None,
     };
     let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
-            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)))
-            .map_err(|e| CliError::Core(format!("cannot handle signal {sig}: {e}")))?;
+    if let Err(e) = start(log.as_mut(), live.as_ref(), &stop) {
+        if let Some(l) = log {
+            let _ = l.discard();
+        }
+        return Err(e);
     }
     let mut trails = a.png.as_ref().map(|_| Trails::new(scenario.arena, &fish));
     let bar = progress_bar(&scenario, a.duration, a.json || a.quiet);
@@ -311,6 +336,12 @@ pub fn run_control(a: ControlArgs) -> CliResult {
         &stop,
     );
     bar.finish_and_clear();
+    // A loop that could not start (its settings) leaves no log either.
+    if report.is_err()
+        && let Some(l) = log.take_if(|l| !l.is_finished())
+    {
+        let _ = l.discard();
+    }
     // The picture is written whatever ended the run.
     if let (Some(p), Some(t)) = (&a.png, &trails) {
         let bytes = t
@@ -345,6 +376,39 @@ pub fn run_control(a: ControlArgs) -> CliResult {
         if let Some(p) = &a.png {
             println!("PNG of the observed paths: {p}");
         }
+    }
+    Ok(())
+}
+
+/// What starts after the log is open: the live view (its address printed
+/// on stderr) and the signal handlers (SIGINT or SIGTERM ends the loop,
+/// which stops every fish and closes the log; a second signal exits at
+/// once).
+fn start(
+    log: Option<&mut ControlLog>,
+    live: Option<&LiveAddr>,
+    stop: &Arc<AtomicBool>,
+) -> CliResult {
+    if let (Some(l), Some(addr)) = (log, live) {
+        let port = l
+            .serve_live(addr, "shoal control")
+            .map_err(|e| CliError::Usage(e.to_string()))?;
+        let host = match addr.host() {
+            "0.0.0.0" => "127.0.0.1",
+            "::" => "::1",
+            h => h,
+        };
+        let host = if host.contains(':') {
+            format!("[{host}]")
+        } else {
+            host.to_string()
+        };
+        eprintln!("live view: ws://{host}:{port} (Foxglove: open connection)");
+    }
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(stop))
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(stop)))
+            .map_err(|e| CliError::Core(format!("cannot handle signal {sig}: {e}")))?;
     }
     Ok(())
 }

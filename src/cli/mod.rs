@@ -10,6 +10,7 @@ pub mod games_ch5;
 pub mod games_obstacle;
 pub mod link;
 pub mod robot;
+pub mod robot_log;
 pub mod sim;
 pub mod tune;
 
@@ -30,6 +31,10 @@ pub enum CliError {
     /// An error from a core crate, already formatted.
     #[error("{0}")]
     Core(String),
+    /// The run was ended by SIGINT or SIGTERM after writing its outputs
+    /// (exit status 130, as a shell reports a process ended by Ctrl-C).
+    #[error("{0}")]
+    Interrupted(String),
 }
 
 impl CliError {
@@ -103,6 +108,6 @@ pub fn run(cli: Cli) -> CliResult {
         Some(Command::Games(args)) => games::run(args),
         Some(Command::Link(args)) => link::run(args),
         Some(Command::Robot(args)) => robot::run(args),
-        None => sim::default_demo(false, false),
+        None => sim::default_demo(&sim::Watch::default()),
     }
 }

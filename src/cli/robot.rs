@@ -18,6 +18,9 @@ use shoal_fish::{FishConfig, FishController, FishError, SafeAction};
 use shoal_link::session::SessionConfig;
 use shoal_link::transport::SerialTransport;
 
+use shoal_link::live::{LiveAddr, LiveError};
+
+use super::robot_log::RobotLog;
 use super::{CliError, CliResult};
 
 /// Arguments of `shoal robot`.
@@ -60,6 +63,21 @@ pub struct RobotArgs {
     /// Stop after this many seconds (default: run until SIGINT or SIGTERM).
     #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
+    /// Write the robot's MCAP log here: state every tick, link counters,
+    /// the body posed from the joint angles, mode changes
+    /// (docs/foxglove.md); flushed every 0.5 s, closed on SIGINT/SIGTERM.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<String>,
+    /// Live view: serve the same channels over the Foxglove WebSocket
+    /// protocol at ADDR (`PORT`, `HOST:PORT`; default 127.0.0.1:8765; port
+    /// 0: any free port, printed).
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:8765"
+    )]
+    pub live: Option<String>,
 }
 
 fn safe(s: &str) -> CliResult<SafeAction<f64>> {
@@ -133,6 +151,14 @@ pub fn run(a: RobotArgs) -> CliResult {
         return Err(CliError::Usage(format!("--duration {d} must be > 0")));
     }
     let cfg = config(&a)?;
+    let live: Option<LiveAddr> = a
+        .live
+        .as_deref()
+        .map(|s| {
+            s.parse()
+                .map_err(|e: LiveError| CliError::Usage(e.to_string()))
+        })
+        .transpose()?;
     let table: SpeedTable<f64> = match &a.speed_table {
         Some(p) => {
             SpeedTable::load(p).map_err(|e| CliError::Usage(format!("--speed-table: {e}")))?
@@ -157,10 +183,31 @@ pub fn run(a: RobotArgs) -> CliResult {
             .map_err(|e| CliError::Core(format!("cannot handle signal {sig}: {e}")))?;
     }
     let id = a.id;
+    // After the port: a robot that cannot start leaves no log behind.
+    let log = if a.log.is_some() || live.is_some() {
+        Some(RobotLog::new(
+            a.log.as_deref(),
+            live.as_ref(),
+            id,
+            cfg.epoch,
+        )?)
+    } else {
+        None
+    };
     eprintln!(
         "robot {id}: on {} at {} baud, epoch {}, control period {} us",
         a.port, a.baud, cfg.epoch, cfg.control_period_us
     );
+    if let (Some(port), Some(addr)) = (log.as_ref().and_then(RobotLog::live_port), &live) {
+        let host = match addr.host() {
+            "0.0.0.0" | "::" => "127.0.0.1",
+            h => h,
+        };
+        eprintln!(
+            "robot {id}: live view: ws://{host}:{port} (Foxglove: Open connection, Foxglove WebSocket)"
+        );
+    }
+    let log = std::cell::RefCell::new(log);
     // Saturating: a duration beyond u64 microseconds never ends.
     let end_us = a.duration.map(|d| (d * 1e6) as u64);
     let end = serve(
@@ -173,13 +220,22 @@ pub fn run(a: RobotArgs) -> CliResult {
                 json!({"robot": id, "t_ms": t_ms, "mode": mode.name()})
             );
             let _ = std::io::stdout().flush();
+            if let Some(l) = log.borrow_mut().as_mut() {
+                l.mode(t_ms, mode);
+            }
         },
         |snap| {
+            if let Some(l) = log.borrow_mut().as_mut() {
+                l.tick(snap);
+            }
             if end_us.is_some_and(|e| snap.now_us >= e) {
                 stop.store(true, Ordering::Relaxed);
             }
         },
     );
+    if let Some(l) = log.into_inner() {
+        l.finish(&end)?;
+    }
     let s = end.status;
     eprintln!(
         "robot {id}: {} commands, final mode {}, {} frames dropped",

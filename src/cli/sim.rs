@@ -1,12 +1,17 @@
 //! `shoal sim`: the simulated tank (crate `shoal-sim2d`).
 
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::sync::Arc;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+
+use shoal_link::live::LiveAddr;
+use shoal_sim2d::log::{LogMeta, SimLog};
 
 use shoal_sim2d::scenario::ObstacleScenario;
 use shoal_sim2d::serve::{RadioLayout, ServeConfig, ServeSummary, Server};
-use shoal_sim2d::{FormationScenario, Kind, Monitor, RunOutput, Scenario};
+use shoal_sim2d::{Flow, FormationScenario, Kind, Monitor, RunOutput, Scenario};
 
 use super::{CliError, CliResult};
 
@@ -135,29 +140,83 @@ pub struct SimArgs {
     /// Pace the run to the wall clock.
     #[arg(long)]
     pub realtime: bool,
+    /// Live view: serve the log's channels over the Foxglove WebSocket
+    /// protocol at ADDR (`PORT`, `HOST:PORT`; default 127.0.0.1:8765; port
+    /// 0: any free port, printed) while the run goes on, paced to the wall
+    /// clock. In Foxglove: Open connection, Foxglove WebSocket,
+    /// ws://HOST:PORT.
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:8765"
+    )]
+    pub live: Option<String>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
 }
 
+/// The CLI's monitor: the progress bar, the wall-clock pacing, the log
+/// written while the run goes on, and SIGINT/SIGTERM.
 struct Progress {
     bar: Option<indicatif::ProgressBar>,
     realtime: bool,
     start: Instant,
+    log: Option<SimLog<BufWriter<File>>>,
+    /// Set by SIGINT or SIGTERM.
+    stop: Arc<AtomicBool>,
+    /// A failure of the log, which ends the run.
+    failed: Option<shoal_sim2d::SimError>,
 }
 
 impl Monitor for Progress {
-    fn tick(&mut self, sim_time: f64, fraction: f64) {
+    fn tick(&mut self, out: &RunOutput, fraction: f64) -> Flow {
         if let Some(b) = &self.bar {
             b.set_position((fraction * 1000.0).round() as u64);
         }
+        if let Some(log) = &mut self.log
+            && let Err(e) = log.advance(out)
+        {
+            self.failed = Some(e);
+            return Flow::Stop;
+        }
         if self.realtime {
+            let sim_time = out.frames.last().map_or(0.0, |f| f.t);
             let wall = self.start.elapsed().as_secs_f64();
             if sim_time > wall {
                 std::thread::sleep(Duration::from_secs_f64(sim_time - wall));
             }
         }
+        if self.stop.load(Ordering::Relaxed) {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
     }
+}
+
+/// SIGINT and SIGTERM set `stop`; a second one ends the process at once
+/// (status 130).
+fn stop_on_signals() -> CliResult<Arc<AtomicBool>> {
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
+            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)))
+            .map_err(|e| CliError::Core(format!("cannot handle signal {sig}: {e}")))?;
+    }
+    Ok(stop)
+}
+
+/// `--live ADDR` parsed.
+fn live_addr(a: &SimArgs) -> CliResult<Option<LiveAddr>> {
+    a.live
+        .as_deref()
+        .map(|s| {
+            s.parse::<LiveAddr>()
+                .map_err(|e| CliError::Usage(e.to_string()))
+        })
+        .transpose()
 }
 
 fn core(e: shoal_sim2d::SimError) -> CliError {
@@ -193,6 +252,15 @@ fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
     const RUNS: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "serve"];
     const EVERY: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "default"];
     const SERVE: &[&str] = &["serve"];
+    const LIVE: &[&str] = &[
+        "swim",
+        "turn",
+        "obstacle",
+        "formation",
+        "file",
+        "default",
+        "serve",
+    ];
     [
         (a.freq.is_some(), "freq", MOVING),
         (a.offset.is_some(), "offset", SINGLE),
@@ -214,6 +282,7 @@ fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
         (a.mcap.is_some(), "mcap", RUNS),
         (a.png.is_some(), "png", RUNS),
         (a.realtime, "realtime", EVERY),
+        (a.live.is_some(), "live", LIVE),
         (a.quiet, "quiet", EVERY),
         (a.poses_to.is_some(), "poses-to", SERVE),
         (a.radio.is_some(), "radio", SERVE),
@@ -331,9 +400,59 @@ pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
     Ok(s)
 }
 
-/// Runs a scenario with progress and pacing, then writes its outputs.
-pub fn execute(s: &Scenario, realtime: bool, quiet: bool) -> CliResult<RunOutput> {
-    let bar = if quiet {
+/// How a run in the CLI is watched.
+#[derive(Debug, Clone, Default)]
+pub struct Watch {
+    /// Pace the run to the wall clock.
+    pub realtime: bool,
+    /// No progress bar.
+    pub quiet: bool,
+    /// Serve a live view here (implies `realtime`).
+    pub live: Option<LiveAddr>,
+}
+
+/// Runs a scenario with progress and pacing, writing its MCAP log as it
+/// goes (flushed every simulated second, so a killed run leaves a readable
+/// file) and serving the live view if asked; SIGINT/SIGTERM end it early
+/// with its outputs written ([`CliError::Interrupted`]). Then writes the
+/// PNG render.
+pub fn execute(s: &Scenario, watch: &Watch) -> CliResult<RunOutput> {
+    let stop = stop_on_signals()?;
+    // The log file first: a path that cannot be written fails before the run.
+    let file = match &s.output.mcap {
+        Some(p) => Some(BufWriter::new(
+            File::create(p).map_err(|e| CliError::io(p.clone(), e))?,
+        )),
+        None => None,
+    };
+    let remove_log = || {
+        if let Some(p) = &s.output.mcap {
+            let _ = std::fs::remove_file(p);
+        }
+    };
+    let log = if file.is_some() || watch.live.is_some() {
+        match SimLog::new(file, watch.live.as_ref(), &LogMeta::of(s)) {
+            Ok(l) => Some(l),
+            Err(e) => {
+                remove_log();
+                return Err(core(e));
+            }
+        }
+    } else {
+        None
+    };
+    if let (Some(l), Some(a)) = (&log, &watch.live)
+        && let Some(port) = l.live_port()
+    {
+        let host = match a.host() {
+            "0.0.0.0" | "::" => "127.0.0.1",
+            h => h,
+        };
+        eprintln!(
+            "shoal: live view: ws://{host}:{port} (Foxglove: Open connection, Foxglove WebSocket)"
+        );
+    }
+    let bar = if watch.quiet {
         None
     } else {
         let b = indicatif::ProgressBar::new(1000);
@@ -345,21 +464,58 @@ pub fn execute(s: &Scenario, realtime: bool, quiet: bool) -> CliResult<RunOutput
     };
     let mut mon = Progress {
         bar,
-        realtime,
+        realtime: watch.realtime || watch.live.is_some(),
         start: Instant::now(),
+        log,
+        stop,
+        failed: None,
     };
-    let out = shoal_sim2d::run(s, &mut mon).map_err(core)?;
+    let result = shoal_sim2d::run(s, &mut mon);
     if let Some(b) = &mon.bar {
         b.finish_and_clear();
     }
-    if let Some(p) = &s.output.mcap {
-        shoal_sim2d::log::write_mcap_file(&out, p).map_err(core)?;
+    let out = match (result, mon.failed.take()) {
+        (Ok(out), None) => out,
+        (Err(e), _) | (Ok(_), Some(e)) => {
+            // A failed run leaves no log behind.
+            drop(mon.log.take());
+            remove_log();
+            return Err(core(e));
+        }
+    };
+    if let Some(log) = mon.log.take()
+        && let Some(mut w) = log.finish(&out).map_err(core)?
+        && let Some(p) = &s.output.mcap
+    {
+        w.flush().map_err(|e| CliError::io(p.clone(), e))?;
     }
     if let Some(p) = &s.output.png {
         let png = shoal_sim2d::render::render_png(&out, 300.0).map_err(core)?;
         std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
     }
     Ok(out)
+}
+
+/// Prints where the outputs went; an interrupted run is then an error
+/// (status 130) after its outputs were written.
+fn report_outputs(s: &Scenario, out: &RunOutput, quiet: bool) -> CliResult {
+    if !quiet {
+        for (what, p) in [
+            ("MCAP log (open in Foxglove)", &s.output.mcap),
+            ("PNG render", &s.output.png),
+        ] {
+            if let Some(p) = p {
+                println!("{what}: {p}");
+            }
+        }
+    }
+    if out.summary.interrupted {
+        return Err(CliError::Interrupted(format!(
+            "interrupted at t = {:.2} s simulated; the outputs cover the run so far",
+            out.summary.sim_time_s
+        )));
+    }
+    Ok(())
 }
 
 fn print_summary(out: &RunOutput, json: bool) -> CliResult {
@@ -526,19 +682,56 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
     }
     cfg.link = a.link.as_ref().map(Into::into);
     cfg.link_dir = a.link_dir.as_ref().map(Into::into);
-    cfg.record = a.mcap.is_some() || a.png.is_some();
+    let live = live_addr(a)?;
+    cfg.record = a.mcap.is_some() || a.png.is_some() || live.is_some();
     // The output files are created now, so that a path that cannot be
     // written is an error before the tank starts.
-    for p in [&a.mcap, &a.png].into_iter().flatten() {
+    if let Some(p) = &a.png {
         std::fs::File::create(p).map_err(|e| CliError::io(p.clone(), e))?;
     }
-    let mut server = Server::new(&scenario, cfg).map_err(core)?;
-    let stop = Arc::new(AtomicBool::new(false));
-    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
-        signal_hook::flag::register_conditional_shutdown(sig, 130, Arc::clone(&stop))
-            .and_then(|_| signal_hook::flag::register(sig, Arc::clone(&stop)))
-            .map_err(|e| CliError::Core(format!("cannot handle signal {sig}: {e}")))?;
+    let log_file = match &a.mcap {
+        Some(p) => Some(BufWriter::new(
+            File::create(p).map_err(|e| CliError::io(p.clone(), e))?,
+        )),
+        None => None,
+    };
+    let remove_outputs = || {
+        for p in [&a.mcap, &a.png].into_iter().flatten() {
+            let _ = std::fs::remove_file(p);
+        }
+    };
+    let mut server = match Server::new(&scenario, cfg) {
+        Ok(s) => s,
+        Err(e) => {
+            remove_outputs();
+            return Err(core(e));
+        }
+    };
+    if log_file.is_some() || live.is_some() {
+        let meta = LogMeta {
+            scenario: format!("serve {}", scenario.controller.name()),
+            seed: server.config().seed,
+        };
+        let attached = SimLog::new(log_file, live.as_ref(), &meta).and_then(|log| {
+            let port = log.live_port();
+            server.attach_log(log).map(|()| port)
+        });
+        match attached {
+            Ok(Some(port)) => eprintln!(
+                "shoal: live view: ws://{}:{port} (Foxglove: Open connection, Foxglove WebSocket)",
+                live.as_ref().map_or("127.0.0.1", |l| match l.host() {
+                    "0.0.0.0" | "::" => "127.0.0.1",
+                    h => h,
+                })
+            ),
+            Ok(None) => {}
+            Err(e) => {
+                remove_outputs();
+                return Err(core(e));
+            }
+        }
     }
+    let stop = stop_on_signals()?;
     let radio = radio_name(server.config().radio);
     let ready = serde_json::json!({
         "serve": "ready",
@@ -588,14 +781,14 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
         );
     }
     let summary = server.run(&stop).map_err(core)?;
-    if let Some(out) = server.output() {
-        if let Some(p) = &a.mcap {
-            shoal_sim2d::log::write_mcap_file(&out, p).map_err(core)?;
-        }
-        if let Some(p) = &a.png {
-            let png = shoal_sim2d::render::render_png(&out, 300.0).map_err(core)?;
-            std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
-        }
+    if let Some(mut w) = server.finish_log().map_err(core)?
+        && let Some(p) = &a.mcap
+    {
+        w.flush().map_err(|e| CliError::io(p.clone(), e))?;
+    }
+    if let (Some(out), Some(p)) = (server.output(), &a.png) {
+        let png = shoal_sim2d::render::render_png(&out, 300.0).map_err(core)?;
+        std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
     }
     print_serve_summary(&summary, a.json)
 }
@@ -654,20 +847,18 @@ pub fn run(a: SimArgs) -> CliResult {
     if let Some(file) = &a.serve {
         return serve(&a, file);
     }
+    let watch = Watch {
+        realtime: a.realtime,
+        quiet: a.quiet || a.json,
+        live: live_addr(&a)?,
+    };
     if a.target.as_deref() == Some("default") {
-        return default_demo(a.realtime, a.quiet);
+        return default_demo(&watch);
     }
     let s = scenario(&a)?;
-    let out = execute(&s, a.realtime, a.quiet || a.json)?;
+    let out = execute(&s, &watch)?;
     print_summary(&out, a.json)?;
-    if !a.json {
-        for (what, p) in [("MCAP log", &s.output.mcap), ("PNG render", &s.output.png)] {
-            if let Some(p) = p {
-                println!("{what}: {p}");
-            }
-        }
-    }
-    Ok(())
+    report_outputs(&s, &out, a.json)
 }
 
 /// The default scenario (`cargo run --release` with no arguments): five fish
@@ -675,9 +866,8 @@ pub fn run(a: SimArgs) -> CliResult {
 /// whole stack (CPGs, servos, hydrodynamics, camera, game model).
 pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
 
-/// Runs the default scenario and says where the MCAP and PNG went
-/// (`realtime` paces it to the wall clock, `quiet` hides the progress bar).
-pub fn default_demo(realtime: bool, quiet: bool) -> CliResult {
+/// Runs the default scenario and says where the MCAP and PNG went.
+pub fn default_demo(watch: &Watch) -> CliResult {
     let mut s =
         Scenario::from_toml_str(DEFAULT_SCENARIO, "scenarios/default.toml").map_err(core)?;
     let dir = std::path::Path::new("target").join("shoal-sim");
@@ -687,9 +877,7 @@ pub fn default_demo(realtime: bool, quiet: bool) -> CliResult {
     s.output.mcap = Some(mcap.clone());
     s.output.png = Some(png.clone());
     println!("shoal: simulating the default scenario (scenarios/default.toml): 5 fish, obstacle 1");
-    let out = execute(&s, realtime, quiet)?;
+    let out = execute(&s, watch)?;
     print_summary(&out, false)?;
-    println!("MCAP log (open in Foxglove): {mcap}");
-    println!("PNG render: {png}");
-    Ok(())
+    report_outputs(&s, &out, false)
 }

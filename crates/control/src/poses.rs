@@ -15,6 +15,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
@@ -57,7 +58,7 @@ impl<P: PoseSource + ?Sized> PoseSource for Box<P> {
 }
 
 /// Why a datagram (or a recorded message) was not turned into a frame.
-#[derive(Debug, Clone, PartialEq, thiserror::Error, Serialize)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error, Serialize, JsonSchema)]
 #[serde(tag = "reason", rename_all = "snake_case")]
 pub enum PoseReject {
     /// Not UTF-8 JSON, or not a JSON object.
@@ -168,7 +169,7 @@ impl PoseReject {
 }
 
 /// Counters of a pose source.
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, JsonSchema)]
 pub struct PoseStats {
     /// Datagrams (or recorded messages) received.
     pub received: u64,

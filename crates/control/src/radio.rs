@@ -32,6 +32,7 @@
 use std::collections::{BTreeMap, BTreeSet, VecDeque};
 use std::time::{Duration, Instant};
 
+use schemars::JsonSchema;
 use serde::Serialize;
 use shoal_link::budget::{BudgetConfig, budget};
 use shoal_link::fixed::Voltage;
@@ -99,7 +100,7 @@ impl<R: Radio + ?Sized> Radio for Box<R> {
 }
 
 /// What [`Radio::send`] did with one cycle's commands.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, JsonSchema)]
 pub struct SendReport {
     /// Commands put on the air now (including waiting ones of earlier
     /// cycles that now fit the budget).
@@ -114,7 +115,7 @@ pub struct SendReport {
 }
 
 /// What [`Radio::stop_all`] achieved.
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, JsonSchema)]
 pub struct StopReport {
     /// Fish that acknowledged STOP.
     pub acknowledged: Vec<u8>,
@@ -135,7 +136,7 @@ impl StopReport {
 }
 
 /// Something that happened on the link.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 #[serde(tag = "event", rename_all = "snake_case")]
 pub enum LinkEvent {
     /// The fish is heard (first frame, or again after a loss).
@@ -193,7 +194,7 @@ pub enum LinkEvent {
 }
 
 /// The last FEEDBACK of a fish, in SI units.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, JsonSchema)]
 pub struct FeedbackState {
     /// The fish's clock (ms).
     pub t_ms: u32,
@@ -208,7 +209,7 @@ pub struct FeedbackState {
 }
 
 /// Everything the radio knows about one fish.
-#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, JsonSchema)]
 pub struct FishLinkState {
     /// Fish address.
     pub fish: u8,

@@ -34,6 +34,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::{Duration, Instant};
 
+use schemars::JsonSchema;
 use serde::Serialize;
 
 use crate::log::ControlLog;
@@ -361,7 +362,7 @@ impl LoopConfig {
 
 /// The timing of one cycle (logged on `/control/timing`). Times are µs on
 /// the loop's clock.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, JsonSchema)]
 pub struct CycleTiming {
     /// Cycle number from 0.
     pub cycle: u64,
@@ -392,7 +393,7 @@ pub struct CycleTiming {
 }
 
 /// Why the loop ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum EndReason {
     /// The stop flag was set (Ctrl-C, SIGTERM).
@@ -411,7 +412,7 @@ pub enum EndReason {
 }
 
 /// What a run of the loop did.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
 pub struct LoopReport {
     /// The controller's name.
     pub controller_name: &'static str,

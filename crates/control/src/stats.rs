@@ -11,6 +11,7 @@
 
 use std::time::Duration;
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// Default window: ten minutes of cycles at 25 Hz.
@@ -140,7 +141,7 @@ fn percentile_sorted(v: &[u32], p: f64) -> Option<u64> {
 }
 
 /// A summary of one timing statistic (µs).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct StatSummary {
     /// Samples since the start.
     pub count: u64,

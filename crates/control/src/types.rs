@@ -2,11 +2,12 @@
 //! addressed commands out (section 2.2: the overhead camera gives every
 //! fish's pose every 40 ms; the host sends commands over the radio).
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 
 /// A planar pose in the tank frame: x, y (m) and heading (rad,
 /// counter-clockwise from +x).
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct Pose {
     /// x (m).
     pub x: f64,
@@ -17,7 +18,7 @@ pub struct Pose {
 }
 
 /// One camera observation of one fish.
-#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct Observation {
     /// The fish's link address (1..=254).
     pub fish: u8,
@@ -28,7 +29,7 @@ pub struct Observation {
 }
 
 /// One camera frame: every fish seen, and the obstacle if there is one.
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize, JsonSchema)]
 pub struct Frame {
     /// Capture time (µs, the pose source's clock).
     pub t_us: u64,
@@ -47,7 +48,7 @@ impl Frame {
 
 /// A command for one fish: the transition layer's two inputs (section
 /// 3.1.4) or stop.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case")]
 pub enum Command {
     /// SET_GAIT: frequency nu (Hz) and direction offset X (rad, > 0 turns right).
@@ -62,7 +63,7 @@ pub enum Command {
 }
 
 /// A command to the fish at link address `fish`.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Addressed {
     /// The fish's link address.
     pub fish: u8,
@@ -93,7 +94,7 @@ pub struct Telemetry {
 
 /// Something a controller reports (task start, roles, success, timeout...),
 /// for the summary and the log's event panel.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, JsonSchema)]
 pub struct Event {
     /// Time (µs, the frame's clock).
     pub t_us: u64,

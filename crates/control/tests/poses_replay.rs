@@ -6,57 +6,78 @@ use std::io::Cursor;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+use schemars::JsonSchema;
+use serde::Serialize;
 use serde_json::json;
 use shoal_control::log::ControlLog;
 use shoal_control::poses::{McapReplay, PoseSource, ReplaySpeed};
 use shoal_control::radio::{DryRadio, WireCommand};
 use shoal_control::rt::{Clock, EndReason, LoopConfig, ManualClock, run_with_clock};
 use shoal_control::{Addressed, Command, Controller, Event, Frame, Progress, Telemetry};
-use shoal_link::mcap_log::{McapLogger, foxglove};
+use shoal_link::mcap_log::foxglove::messages::{
+    Log, Pose, PosesInFrame, Quaternion, SceneUpdate, Vector3,
+};
+use shoal_link::mcap_log::{McapLogger, Time, stamp};
 
-/// A simulator-style log: two fish at 25 Hz for `n` frames, an obstacle
-/// every 20 ms.
+/// The simulator's `/fish_i/camera` message (the fields the replay reads;
+/// `crates/sim2d/src/log.rs` has the full type).
+#[derive(Serialize, JsonSchema)]
+struct CameraObservation {
+    timestamp: Time,
+    x: f64,
+    y: f64,
+    heading: f64,
+    speed: f64,
+}
+
+/// A simulator-style log (written as `crates/sim2d/src/log.rs` writes it:
+/// Foxglove's SDK, protobuf `/obstacle` and `/scene`, JSON cameras): two
+/// fish at 25 Hz for `n` frames, an obstacle every 20 ms.
 fn sim_log(n: u64) -> Vec<u8> {
     let mut log = McapLogger::new(Cursor::new(Vec::new())).unwrap();
-    let schema = json!({"type": "object"});
     let cam: Vec<_> = (0..2)
         .map(|i| {
-            log.add_channel(
+            log.json_channel::<CameraObservation>(
                 &format!("/fish_{i}/camera"),
-                "shoal.sim.Observation",
-                &schema,
+                "shoal.sim.CameraObservation",
             )
-            .unwrap()
         })
         .collect();
-    let ob = log
-        .add_foxglove_channel("/obstacle", foxglove::Schema::PosesInFrame)
-        .unwrap();
-    let scene = log
-        .add_foxglove_channel("/scene", foxglove::Schema::SceneUpdate)
-        .unwrap();
+    let ob = log.channel::<PosesInFrame>("/obstacle");
+    let scene = log.channel::<SceneUpdate>("/scene");
     for k in 0..2 * n {
         let t = k * 20_000_000;
-        log.write(
-            ob,
-            t,
-            &foxglove::PosesInFrame {
-                timestamp: foxglove::Time::from_ns(t),
-                frame_id: "tank".into(),
-                poses: vec![foxglove::Pose::planar(1.0 + k as f64 * 0.001, 0.5, 0.25)],
-            },
-        )
-        .unwrap();
-        log.write_json(scene, t, &json!({"entities": []})).unwrap();
+        let h = 0.25f64 / 2.0;
+        let pose = Pose {
+            position: Some(Vector3 {
+                x: 1.0 + k as f64 * 0.001,
+                y: 0.5,
+                z: 0.0,
+            }),
+            orientation: Some(Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: h.sin(),
+                w: h.cos(),
+            }),
+        };
+        let m = PosesInFrame {
+            timestamp: Some(stamp(t)),
+            frame_id: "tank".into(),
+            poses: vec![pose],
+        };
+        log.log(&ob, t, &m);
+        log.log(&scene, t, &SceneUpdate::default());
         if k % 2 == 0 {
             for (i, ch) in cam.iter().enumerate() {
-                log.write_json(
-                    *ch,
-                    t,
-                    &json!({"timestamp": foxglove::Time::from_ns(t),
-                            "x": 0.1 * k as f64, "y": i as f64, "heading": 0.5, "speed": 0.3}),
-                )
-                .unwrap();
+                let m = CameraObservation {
+                    timestamp: Time::from_ns(t),
+                    x: 0.1 * k as f64,
+                    y: i as f64,
+                    heading: 0.5,
+                    speed: 0.3,
+                };
+                log.log(ch, t, &m);
             }
         }
     }
@@ -126,10 +147,8 @@ fn broken_files_are_typed_errors() {
     assert!(e.to_string().contains("cannot replay"), "{e}");
     // A valid file without camera channels.
     let mut log = McapLogger::new(Cursor::new(Vec::new())).unwrap();
-    let ch = log
-        .add_foxglove_channel("/events", foxglove::Schema::Log)
-        .unwrap();
-    log.log(ch, 0, 2, "x", "y").unwrap();
+    let ch = log.channel::<Log>("/events");
+    log.log_text(&ch, 0, 2, "x", "y");
     let bytes = log.finish().unwrap().into_inner();
     let e = McapReplay::from_bytes(&bytes, speed, clock.clone())
         .err()

@@ -238,8 +238,12 @@ impl Radio for Recording {
     }
 }
 
-/// Every message of an MCAP file: (topic, log time, JSON).
+/// Every message of an MCAP file: (topic, log time, JSON); the protobuf
+/// `/events` (foxglove.Log) and `/tf` (foxglove.FrameTransform) decoded
+/// into the JSON of their fields the tests look at.
 fn read_log(bytes: &[u8]) -> Vec<(String, u64, serde_json::Value)> {
+    use shoal_link::mcap_log::foxglove::Decode;
+    use shoal_link::mcap_log::foxglove::messages::{FrameTransform, Log};
     let summary = mcap::Summary::read(bytes)
         .unwrap()
         .expect("a summary section");
@@ -248,11 +252,18 @@ fn read_log(bytes: &[u8]) -> Vec<(String, u64, serde_json::Value)> {
         .unwrap()
         .map(|m| {
             let m = m.expect("readable message");
-            (
-                m.channel.topic.clone(),
-                m.log_time,
-                serde_json::from_slice(&m.data).unwrap(),
-            )
+            let v = match m.channel.topic.as_str() {
+                "/events" => {
+                    let l = Log::decode(&m.data[..]).unwrap();
+                    serde_json::json!({"name": l.name, "message": l.message, "level": l.level})
+                }
+                "/tf" => {
+                    let tf = FrameTransform::decode(&m.data[..]).unwrap();
+                    serde_json::json!({"child_frame_id": tf.child_frame_id})
+                }
+                _ => serde_json::from_slice(&m.data).unwrap(),
+            };
+            (m.channel.topic.clone(), m.log_time, v)
         })
         .collect()
 }

@@ -11,9 +11,8 @@
 use std::io::{Seek, Write};
 
 use shoal_cpg::SpeedTable;
-use shoal_link::mcap_log::{
-    McapLogger, TELEMETRY_SCHEMA_NAME, Telemetry, foxglove, telemetry_schema,
-};
+use shoal_link::mcap_log::foxglove::messages::Log;
+use shoal_link::mcap_log::{McapLogger, TELEMETRY_SCHEMA_NAME, Telemetry, Time};
 use shoal_link::radio::{RadioConfig, RadioStats, SimRadio};
 use shoal_link::session::{Event, Session, SessionConfig};
 use shoal_link::{Decoder, DecoderStats, MAX_WIRE, Message, Mode, SetGait};
@@ -166,7 +165,7 @@ fn check(cfg: &SimLinkConfig) -> Result<(), SimulateError> {
 /// Each millisecond the radio delivers what is due, the host (while alive)
 /// sends the scheduled commands, processes what it received and sends
 /// heartbeats and retries, then every fish ticks with the bytes it received.
-pub fn simulate_link<W: Write + Seek>(
+pub fn simulate_link<W: Write + Seek + Send + 'static>(
     cfg: &SimLinkConfig,
     mut log: Option<&mut McapLogger<W>>,
 ) -> Result<SimLinkReport, SimulateError> {
@@ -189,13 +188,12 @@ pub fn simulate_link<W: Write + Seek>(
     let mut events_ch = None;
     if let Some(l) = log.as_deref_mut() {
         for k in 0..cfg.fish {
-            channels.push(l.add_channel(
+            channels.push(l.json_channel::<Telemetry>(
                 &format!("/fish_{}/telemetry", k + 1),
                 TELEMETRY_SCHEMA_NAME,
-                &telemetry_schema(),
-            )?);
+            ));
         }
-        events_ch = Some(l.add_foxglove_channel("/events", foxglove::Schema::Log)?);
+        events_ch = Some(l.channel::<Log>("/events"));
     }
     let mut report = SimLinkReport::default();
     let mut transitions: Vec<Vec<(u64, Mode)>> = fish.iter().map(|f| vec![(0, f.mode())]).collect();
@@ -253,8 +251,8 @@ pub fn simulate_link<W: Write + Seek>(
                     Event::CommandFailed { .. } => report.failed += 1,
                     _ => {}
                 }
-                if let (Some(l), Some(ch)) = (log.as_deref_mut(), events_ch) {
-                    l.log(ch, t_ns, 2, "host", &format!("{e:?}"))?;
+                if let (Some(l), Some(ch)) = (log.as_deref_mut(), &events_ch) {
+                    l.log_text(ch, t_ns, 2, "host", &format!("{e:?}"));
                 }
                 report.host_events.push((t, e));
             }
@@ -284,9 +282,9 @@ pub fn simulate_link<W: Write + Seek>(
                 }
                 if mode != before {
                     transitions[k].push((t, mode));
-                    if let (Some(l), Some(ch)) = (log.as_deref_mut(), events_ch) {
+                    if let (Some(l), Some(ch)) = (log.as_deref_mut(), &events_ch) {
                         let name = format!("fish_{}", k + 1);
-                        l.log(ch, t_ns, 3, &name, &format!("mode {}", mode.name()))?;
+                        l.log_text(ch, t_ns, 3, &name, &format!("mode {}", mode.name()));
                     }
                 }
                 if sample {
@@ -296,7 +294,7 @@ pub fn simulate_link<W: Write + Seek>(
                     if let Some(l) = log.as_deref_mut() {
                         let st = shoal_cpg::Cpg::state(f.cpg());
                         let tel = Telemetry {
-                            timestamp: foxglove::Time::from_ns(t_ns),
+                            timestamp: Time::from_ns(t_ns),
                             fish: (k + 1) as u32,
                             mode: s.mode.name().to_string(),
                             phase: st.phi.to_vec(),
@@ -306,7 +304,9 @@ pub fn simulate_link<W: Write + Seek>(
                             cmd_nu: s.cmd_nu,
                             cmd_x: s.cmd_x,
                         };
-                        l.write(channels[k], t_ns, &tel)?;
+                        if let Some(ch) = channels.get(k) {
+                            l.log(ch, t_ns, &tel);
+                        }
                     }
                 }
             }

@@ -7,7 +7,9 @@ use shoal_fish::simulate::{
     GaitStep, SimLinkConfig, SimulateError, simulate_link, simulate_link_unlogged,
 };
 use shoal_fish::{FishConfig, FishController, FishError, Mode, SafeAction, SpeedTable};
-use shoal_link::mcap_log::McapLogger;
+use shoal_link::mcap_log::foxglove::Decode;
+use shoal_link::mcap_log::foxglove::messages::Log;
+use shoal_link::mcap_log::{McapLogger, Telemetry};
 use shoal_link::session::Event;
 
 #[test]
@@ -147,11 +149,35 @@ fn logged_run_is_deterministic_mcap() {
         .count();
     assert_eq!(tel, 31); // t = 0, 0.1, ..., 3.0 s
     assert!(msgs.iter().any(|m| m.channel.topic == "/link/rx"));
+    // `/events` is foxglove.Log in protobuf, `/link/rx` and the telemetry
+    // JSON with schemars' schemas.
     let events: Vec<String> = msgs
         .iter()
         .filter(|m| m.channel.topic == "/events")
-        .map(|m| String::from_utf8_lossy(&m.data).into_owned())
+        .map(|m| {
+            assert_eq!(m.channel.message_encoding, "protobuf");
+            assert_eq!(m.channel.schema.as_ref().unwrap().name, "foxglove.Log");
+            Log::decode(&m.data[..]).unwrap().message
+        })
         .collect();
+    for m in msgs.iter().filter(|m| m.channel.topic != "/events") {
+        assert_eq!(m.channel.message_encoding, "json");
+        let s = m.channel.schema.as_ref().unwrap();
+        assert_eq!(s.encoding, "jsonschema");
+        let schema: serde_json::Value = serde_json::from_slice(&s.data).unwrap();
+        assert_eq!(schema["type"], "object", "{}", s.name);
+        assert!(schema["properties"].is_object(), "{}", s.name);
+    }
+    let tel1 = msgs
+        .iter()
+        .find(|m| m.channel.topic == "/fish_1/telemetry")
+        .unwrap();
+    assert_eq!(
+        tel1.channel.schema.as_ref().unwrap().name,
+        "shoal.Telemetry"
+    );
+    let t: Telemetry = serde_json::from_slice(&tel1.data).unwrap();
+    assert_eq!(t.fish, 1);
     assert!(events.iter().any(|e| e.contains("mode swim")), "{events:?}");
     // The unlogged run reports the same.
     assert_eq!(simulate_link_unlogged(&cfg).unwrap(), r1);

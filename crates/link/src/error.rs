@@ -157,5 +157,12 @@ impl From<mcap::McapError> for Error {
     }
 }
 
+#[cfg(feature = "std")]
+impl From<foxglove::FoxgloveError> for Error {
+    fn from(e: foxglove::FoxgloveError) -> Self {
+        Error::Mcap(e.to_string())
+    }
+}
+
 /// Result type of `shoal-link`.
 pub type Result<T, E = Error> = core::result::Result<T, E>;

@@ -37,6 +37,8 @@ pub mod host;
 #[cfg(feature = "std")]
 pub mod json;
 #[cfg(feature = "std")]
+pub mod live;
+#[cfg(feature = "std")]
 pub mod mcap_log;
 #[cfg(feature = "std")]
 pub mod radio;

@@ -49,7 +49,7 @@ use crate::error::SimError;
 use crate::fleet::{Fleet, Rounds, ack_bytes, phase_bytes, set_gait_bytes, worst_case_load};
 use crate::host::{Host, address};
 use crate::params::{non_negative, positive};
-use crate::run::{Event, Monitor, RunOutput, Summary, frame};
+use crate::run::{Event, Flow, Monitor, RunOutput, Summary, frame};
 use crate::scenario::Scenario;
 use crate::world::{Pose2, TankParams, World};
 use shoal_control::{FormationSwim, Progress};
@@ -684,21 +684,26 @@ pub fn run_formation(
     let total = (s.duration / s.dt).round() as u64;
     let log_every = ((s.log_period / s.dt).round() as u64).max(1);
     let mut out = RunOutput::empty(Some(tank.clone()));
-    let mut rec = FormationRecord {
+    // The record grows with the frames (a log written during the run reads
+    // it from `out.formation`).
+    out.formation = Some(FormationRecord {
         pairs: pairs.clone(),
         lanes: lanes.clone(),
         ..FormationRecord::default()
-    };
+    });
     let phases1 = |f: &Fleet| -> Vec<f64> { (0..n).map(|i| f.phases(i)[0]).collect() };
-    let push_frame = |w: &World, f: &Fleet, out: &mut RunOutput, rec: &mut FormationRecord| {
+    let push_frame = |w: &World, f: &Fleet, out: &mut RunOutput| {
         out.frames.push(frame(w, f));
+        out.sync_sent(f);
         let ph = phases1(f);
-        rec.errors.push(max_pair_error(&pairs, &ph));
-        for p in &pairs {
-            rec.differences.push(wrap_2pi(ph[p[0]] - ph[p[1]]));
+        if let Some(rec) = out.formation.as_mut() {
+            rec.errors.push(max_pair_error(&pairs, &ph));
+            for p in &pairs {
+                rec.differences.push(wrap_2pi(ph[p[0]] - ph[p[1]]));
+            }
         }
     };
-    push_frame(&world, &fleet, &mut out, &mut rec);
+    push_frame(&world, &fleet, &mut out);
     out.events.push(Event {
         t: 0.0,
         kind: "command".into(),
@@ -717,6 +722,7 @@ pub fn run_formation(
     let mut coupled = false;
     let mut ended_at_wall = false;
     let mut done = false;
+    let mut interrupted = false;
     let mut host = Host::new(formation_controller(fs, &tank, n, s.camera.period)?);
     let estimator = fs.fish_estimator();
     for k in 0..total {
@@ -766,13 +772,17 @@ pub fn run_formation(
             out.camera.extend(obs);
         }
         if (k + 1) % log_every == 0 || done || k + 1 == total {
-            push_frame(&world, &fleet, &mut out, &mut rec);
-            monitor.tick(world.time(), (k + 1) as f64 / total as f64);
+            push_frame(&world, &fleet, &mut out);
+            if monitor.tick(&out, (k + 1) as f64 / total as f64) == Flow::Stop {
+                interrupted = true;
+                break;
+            }
         }
         if done {
             break;
         }
     }
+    let rec = out.formation.take().unwrap_or_default();
     out.controller = Some(host.summary());
     let t_end = world.time();
     let speed = match &com_start {
@@ -839,13 +849,17 @@ pub fn run_formation(
         },
     };
     if let Some(ts) = fsum.sync_time {
+        // Known only at the end (the error stays within the tolerance from
+        // `ts` on), so it is an event at the end that names the time.
         out.events.push(Event {
-            t: ts,
+            t: t_end,
             kind: "synchronized".into(),
             fish: None,
-            text: format!("antiphase within {} rad from {ts:.2} s on", fs.tolerance),
+            text: format!(
+                "antiphase within {} rad from {ts:.2} s on (to the end, {t_end:.2} s)",
+                fs.tolerance
+            ),
         });
-        out.events.sort_by(|a, b| a.t.total_cmp(&b.t));
     }
     out.summary = Summary {
         kind: "formation".into(),
@@ -860,6 +874,7 @@ pub fn run_formation(
         }),
         link: Some(fleet.summary(t_end)),
         formation: Some(fsum),
+        interrupted,
         ..Summary::default()
     };
     out.formation = Some(rec);

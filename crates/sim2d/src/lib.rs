@@ -33,6 +33,6 @@ pub use fleet::{Fleet, LinkSummary};
 pub use formation_run::{FormationScenario, FormationSummary};
 pub use gait::{Gait, GaitShape, TravellingWave};
 pub use params::{BodyParams, FishParams, HydroParams, ServoParams};
-pub use run::{Monitor, Quiet, RunOutput, Summary, run};
+pub use run::{Flow, Monitor, Quiet, RunOutput, Summary, run};
 pub use scenario::{Kind, Scenario};
 pub use world::{ObstacleParams, Pose2, TankParams, World};

@@ -30,35 +30,19 @@ use foxglove::messages::{
     Pose, PosesInFrame, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, Timestamp, Vector3,
     line_primitive, log,
 };
-use foxglove::{Channel, Context, Encode, McapWriteOptions};
+use foxglove::{Channel, Context, McapWriteOptions};
 use schemars::JsonSchema;
 use serde::Serialize;
+
+pub use shoal_link::mcap_log::{LinkPacket, Time};
+use shoal_link::mcap_log::{PACKET_SCHEMA_NAME, json_channel};
 
 use crate::error::SimError;
 use crate::run::{FishFrame, RunOutput};
 
-/// The MCAP profile of the simulator's logs (the spec's profiles are for
-/// ROS; the file mixes protobuf and JSON channels of its own).
-pub const PROFILE: &str = "shoal";
-
-/// A time as Foxglove reads it in JSON messages (`{sec, nsec}`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, JsonSchema)]
-pub struct Time {
-    /// Whole seconds.
-    pub sec: u32,
-    /// Nanoseconds, < 1e9.
-    pub nsec: u32,
-}
-
-impl Time {
-    /// From nanoseconds.
-    pub fn from_ns(t: u64) -> Self {
-        Self {
-            sec: (t / 1_000_000_000) as u32,
-            nsec: (t % 1_000_000_000) as u32,
-        }
-    }
-}
+/// The MCAP profile of the simulator's logs (the project's one profile,
+/// [`shoal_link::mcap_log::PROFILE`]).
+pub use shoal_link::mcap_log::PROFILE;
 
 /// `/fish_i/state`: one fish at a logged frame.
 #[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
@@ -125,68 +109,12 @@ pub struct FormationPhases {
     pub max_error: f64,
 }
 
-/// `/link/tx`: one frame the host put on the radio.
-#[derive(Debug, Clone, PartialEq, Serialize, JsonSchema)]
-pub struct LinkPacket {
-    /// Simulated time of transmission.
-    pub timestamp: Time,
-    /// Source address.
-    pub src: u8,
-    /// Destination address.
-    pub dst: u8,
-    /// Sequence number.
-    pub seq: u8,
-    /// Header flags.
-    pub flags: u8,
-    /// Session epoch.
-    pub epoch: u8,
-    /// Message name (`SET_GAIT`, `STOP`, ...).
-    pub message: String,
-    /// The message's decoded fields (as `shoal link decode --json`).
-    pub fields: BTreeMap<String, serde_json::Value>,
-    /// The frame as sent on the wire, hex.
-    pub wire_hex: String,
-}
-
-impl LinkPacket {
-    /// The logged form of `p` sent at `t_ns`.
-    pub fn new(t_ns: u64, p: &shoal_link::Packet) -> Result<Self, SimError> {
-        let mut fields: BTreeMap<String, serde_json::Value> =
-            match shoal_link::json::message_to_json(&p.message) {
-                serde_json::Value::Object(m) => m.into_iter().collect(),
-                _ => BTreeMap::new(),
-            };
-        let message = match fields.remove("type") {
-            Some(serde_json::Value::String(s)) => s,
-            _ => String::new(),
-        };
-        let mut buf = [0u8; shoal_link::MAX_WIRE];
-        let n = p
-            .encode(&mut buf)
-            .map_err(|e| SimError::Peer(format!("link: {e}")))?;
-        Ok(Self {
-            timestamp: Time::from_ns(t_ns),
-            src: p.header.src,
-            dst: p.header.dst,
-            seq: p.header.seq,
-            flags: p.header.flags,
-            epoch: p.header.epoch,
-            message,
-            fields,
-            wire_hex: shoal_link::json::to_hex(&buf[..n]),
-        })
-    }
-}
-
 fn ns(t: f64) -> u64 {
     (t.max(0.0) * 1e9).round() as u64
 }
 
 fn stamp(t: u64) -> Option<Timestamp> {
-    Some(Timestamp::new(
-        (t / 1_000_000_000) as u32,
-        (t % 1_000_000_000) as u32,
-    ))
+    Some(shoal_link::mcap_log::stamp(t))
 }
 
 fn fox(e: foxglove::FoxgloveError) -> SimError {
@@ -318,120 +246,272 @@ impl Channels {
                 })
                 .collect(),
             formation: json_channel(ctx, "/formation/phases", "shoal.sim.FormationPhases"),
-            link_tx: json_channel(ctx, "/link/tx", "shoal.link.Packet"),
+            link_tx: json_channel(ctx, "/link/tx", PACKET_SCHEMA_NAME),
         }
     }
 }
 
-/// A JSON channel of `T` whose schema is schemars' for `T` (through the
-/// SDK's `Encode`), named `name` rather than by the Rust path.
-fn json_channel<T: Encode>(ctx: &Arc<Context>, topic: &str, name: &str) -> Channel<T> {
-    let schema = T::get_schema().map(|mut s| {
-        s.name = name.to_string();
-        s
-    });
-    ctx.channel_builder(topic).schema(schema).build()
+/// What a log's `shoal` metadata record says (written first, so that a
+/// log cut short still says what it is).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct LogMeta {
+    /// The scenario kind (`swim`, `turn`, `obstacle`, `formation`).
+    pub scenario: String,
+    /// The master seed.
+    pub seed: u64,
 }
 
-/// Writes the run's MCAP log to any seekable writer.
-pub fn write_mcap<W: Write + Seek + Send + 'static>(out: &RunOutput, w: W) -> Result<W, SimError> {
-    let ctx = Context::new();
-    let options = McapWriteOptions::default().profile(PROFILE);
-    let writer = ctx
-        .mcap_writer_with_options(options)
-        .create(w)
-        .map_err(fox)?;
-    let meta: BTreeMap<String, String> = [
-        ("scenario".to_string(), out.summary.kind.clone()),
-        ("seed".to_string(), out.summary.seed.to_string()),
-        (
-            "shoal_version".to_string(),
-            env!("CARGO_PKG_VERSION").to_string(),
-        ),
-        (
-            "simulated_time_s".to_string(),
-            out.summary.sim_time_s.to_string(),
-        ),
-    ]
-    .into_iter()
-    .collect();
-    writer.write_metadata("shoal", meta).map_err(fox)?;
-    let nfish = out.frames.first().map(|f| f.fish.len()).unwrap_or(0);
-    let ch = Channels::new(&ctx, nfish);
-    log_run(out, &ch)?;
-    writer.close().map_err(fox)
+impl LogMeta {
+    /// The metadata of scenario `s`.
+    pub fn of(s: &crate::Scenario) -> Self {
+        Self {
+            scenario: format!("{:?}", s.kind).to_lowercase(),
+            seed: s.seed,
+        }
+    }
 }
 
-/// Logs every message of `out` in time order (at equal times the events,
-/// link frames and camera observations before the frame). The SDK's
-/// `log_with_time` returns no error (the SDK reports a failed write through
-/// `tracing`); a broken writer fails again, and is reported, on close.
-fn log_run(out: &RunOutput, ch: &Channels) -> Result<(), SimError> {
-    let mut merged = Merge::default();
-    // The latest camera observation of each fish (for the scene).
-    let mut last_obs: Vec<Option<crate::camera::Observation>> = vec![None; nfish_of(out)];
-    for (fi, f) in out.frames.iter().enumerate() {
-        let t = ns(f.t);
-        merged.drain(out, ch, t, fi, &mut last_obs)?;
-        for (i, fish) in f.fish.iter().enumerate() {
-            ch.tf.log_with_time(
-                &FrameTransform {
-                    timestamp: stamp(t),
-                    parent_frame_id: "tank".into(),
-                    child_frame_id: format!("fish_{i}"),
-                    translation: v3(fish.pose.x, fish.pose.y, 0.0),
-                    rotation: yaw(fish.pose.heading),
-                },
-                t,
-            );
-            if let Some(c) = ch.state.get(i) {
-                c.log_with_time(
-                    &FishState {
-                        timestamp: Time::from_ns(t),
-                        fish: i,
-                        x: fish.pose.x,
-                        y: fish.pose.y,
-                        heading: fish.pose.heading,
-                        joints: fish.joints,
-                        targets: fish.targets,
-                        phases: fish.phases,
-                        nu: fish.command.0,
-                        direction: fish.command.1,
-                        com: fish.com,
-                    },
-                    t,
-                );
+/// A log file ends its open chunk and is flushed at least once per this
+/// much simulated time (ns): a run killed with SIGKILL loses at most the
+/// last second of simulated time (less than a second of wall time when the
+/// run is at least as fast as real time), and the file's chunks are the
+/// same whether it is written during the run or afterwards.
+pub const FLUSH_EVERY_NS: u64 = 1_000_000_000;
+
+/// A run's channels while it runs: into an MCAP file (`W`), a live view
+/// ([`shoal_link::live::LiveServer`]), or both, from one
+/// [`foxglove::Context`] (so both see the same channels and messages).
+///
+/// Feed it the run as it grows ([`SimLog::advance`], from a
+/// [`crate::Monitor`]), then [`SimLog::finish`] with the whole output; or
+/// all at once ([`write_mcap`]). Either way the file's bytes are the same:
+/// a frame is logged once the next one exists (the events at a frame's time
+/// come after it is taken), flushes fall on simulated-time boundaries.
+pub struct SimLog<W: Write + Seek + Send + 'static> {
+    ctx: Arc<Context>,
+    mcap: Option<foxglove::McapWriterHandle<W>>,
+    live: Option<shoal_link::live::LiveServer>,
+    rec: Option<Recorder>,
+    next_flush: u64,
+}
+
+/// Where the logging of a run is.
+struct Recorder {
+    ch: Channels,
+    merge: Merge,
+    /// The latest camera observation of each fish (for the scene).
+    last_obs: Vec<Option<crate::camera::Observation>>,
+    /// The next frame to log.
+    next_frame: usize,
+}
+
+impl<W: Write + Seek + Send + 'static> SimLog<W> {
+    /// A log into `mcap` (if any) and the live view `live` (if any), with
+    /// its metadata record.
+    pub fn new(
+        mcap: Option<W>,
+        live: Option<&shoal_link::live::LiveAddr>,
+        meta: &LogMeta,
+    ) -> Result<Self, SimError> {
+        let ctx = Context::new();
+        let mcap = match mcap {
+            Some(w) => {
+                let options = McapWriteOptions::default().profile(PROFILE);
+                let writer = ctx
+                    .mcap_writer_with_options(options)
+                    .create(w)
+                    .map_err(fox)?;
+                let record: BTreeMap<String, String> = [
+                    ("scenario".to_string(), meta.scenario.clone()),
+                    ("seed".to_string(), meta.seed.to_string()),
+                    (
+                        "shoal_version".to_string(),
+                        env!("CARGO_PKG_VERSION").to_string(),
+                    ),
+                ]
+                .into_iter()
+                .collect();
+                writer.write_metadata("shoal", record).map_err(fox)?;
+                Some(writer)
             }
-        }
-        if let Some(rec) = &out.formation
-            && fi < rec.errors.len()
-        {
-            let np = rec.pairs.len();
-            ch.formation.log_with_time(
-                &FormationPhases {
-                    timestamp: Time::from_ns(t),
-                    phases: f.fish.iter().map(|x| x.phases[0]).collect(),
-                    pairs: rec.pairs.clone(),
-                    differences: rec.differences[fi * np..(fi + 1) * np].to_vec(),
-                    max_error: rec.errors[fi],
-                },
-                t,
-            );
-        }
-        if let Some(p) = f.obstacle {
-            ch.obstacle.log_with_time(
-                &PosesInFrame {
-                    timestamp: stamp(t),
-                    frame_id: "tank".into(),
-                    poses: pose(p.x, p.y, 0.0, p.heading).into_iter().collect(),
-                },
-                t,
-            );
-        }
-        ch.scene.log_with_time(&scene(out, fi, &last_obs), t);
+            None => None,
+        };
+        let live = match live {
+            Some(addr) => Some(
+                shoal_link::live::LiveServer::start(&ctx, addr, "shoal sim")
+                    .map_err(|e| SimError::Peer(e.to_string()))?,
+            ),
+            None => None,
+        };
+        Ok(Self {
+            ctx,
+            mcap,
+            live,
+            rec: None,
+            next_flush: FLUSH_EVERY_NS,
+        })
     }
-    merged.drain(out, ch, u64::MAX, out.frames.len(), &mut last_obs)?;
-    Ok(())
+
+    /// The live view's port (the one chosen for port 0), if serving.
+    pub fn live_port(&self) -> Option<u16> {
+        self.live.as_ref().map(|l| l.port())
+    }
+
+    /// Logs every frame of `out` but the latest (and what happened up to
+    /// it) not logged yet.
+    pub fn advance(&mut self, out: &RunOutput) -> Result<(), SimError> {
+        let n = out.frames.len();
+        while self.rec.as_ref().map_or(0, |r| r.next_frame) + 1 < n {
+            self.log_next(out)?;
+        }
+        Ok(())
+    }
+
+    /// Logs the rest of `out` (the whole run once it has ended, with its
+    /// summary), closes the file and stops the live view; returns the
+    /// writer.
+    pub fn finish(mut self, out: &RunOutput) -> Result<Option<W>, SimError> {
+        while self.rec.as_ref().map_or(0, |r| r.next_frame) < out.frames.len() {
+            self.log_next(out)?;
+        }
+        if let Some(rec) = self.rec.as_mut() {
+            let next = rec.next_frame;
+            rec.merge
+                .drain(out, &rec.ch, u64::MAX, next, &mut rec.last_obs)?;
+        }
+        let w = match self.mcap.take() {
+            Some(writer) => {
+                let record: BTreeMap<String, String> = [
+                    (
+                        "simulated_time_s".to_string(),
+                        out.summary.sim_time_s.to_string(),
+                    ),
+                    ("steps".to_string(), out.summary.steps.to_string()),
+                    (
+                        "interrupted".to_string(),
+                        out.summary.interrupted.to_string(),
+                    ),
+                ]
+                .into_iter()
+                .collect();
+                writer.write_metadata("shoal.end", record).map_err(fox)?;
+                Some(writer.close().map_err(fox)?)
+            }
+            None => None,
+        };
+        if let Some(live) = self.live.take() {
+            live.stop();
+        }
+        Ok(w)
+    }
+
+    /// Logs frame `next_frame` and what happened up to it.
+    fn log_next(&mut self, out: &RunOutput) -> Result<(), SimError> {
+        let ctx = &self.ctx;
+        let rec = self.rec.get_or_insert_with(|| Recorder {
+            ch: Channels::new(ctx, nfish_of(out)),
+            merge: Merge::default(),
+            last_obs: vec![None; nfish_of(out)],
+            next_frame: 0,
+        });
+        let fi = rec.next_frame;
+        let t = ns(out.frames[fi].t);
+        rec.merge.drain(out, &rec.ch, t, fi, &mut rec.last_obs)?;
+        log_frame(out, &rec.ch, fi, &rec.last_obs);
+        rec.next_frame += 1;
+        if let Some(live) = &self.live {
+            live.broadcast_time(t);
+        }
+        if t >= self.next_flush {
+            if let Some(m) = &self.mcap {
+                m.flush().map_err(fox)?;
+            }
+            self.next_flush = (t / FLUSH_EVERY_NS + 1) * FLUSH_EVERY_NS;
+        }
+        Ok(())
+    }
+}
+
+/// Writes the run's MCAP log to any seekable writer (the same bytes as a
+/// [`SimLog`] fed during the run).
+pub fn write_mcap<W: Write + Seek + Send + 'static>(out: &RunOutput, w: W) -> Result<W, SimError> {
+    let meta = LogMeta {
+        scenario: out.summary.kind.clone(),
+        seed: out.summary.seed,
+    };
+    let log = SimLog::new(Some(w), None, &meta)?;
+    log.finish(out)?
+        .ok_or_else(|| SimError::Peer("MCAP log: no writer".into()))
+}
+
+/// Logs frame `fi` of `out`: the transforms, fish states, formation phases,
+/// obstacle and scene. The SDK's `log_with_time` returns no error (the SDK
+/// reports a failed write through `tracing`); a broken writer fails again,
+/// and is reported, on flush or close.
+fn log_frame(
+    out: &RunOutput,
+    ch: &Channels,
+    fi: usize,
+    last_obs: &[Option<crate::camera::Observation>],
+) {
+    let f = &out.frames[fi];
+    let t = ns(f.t);
+    for (i, fish) in f.fish.iter().enumerate() {
+        ch.tf.log_with_time(
+            &FrameTransform {
+                timestamp: stamp(t),
+                parent_frame_id: "tank".into(),
+                child_frame_id: format!("fish_{i}"),
+                translation: v3(fish.pose.x, fish.pose.y, 0.0),
+                rotation: yaw(fish.pose.heading),
+            },
+            t,
+        );
+        if let Some(c) = ch.state.get(i) {
+            c.log_with_time(
+                &FishState {
+                    timestamp: Time::from_ns(t),
+                    fish: i,
+                    x: fish.pose.x,
+                    y: fish.pose.y,
+                    heading: fish.pose.heading,
+                    joints: fish.joints,
+                    targets: fish.targets,
+                    phases: fish.phases,
+                    nu: fish.command.0,
+                    direction: fish.command.1,
+                    com: fish.com,
+                },
+                t,
+            );
+        }
+    }
+    if let Some(rec) = &out.formation
+        && fi < rec.errors.len()
+    {
+        let np = rec.pairs.len();
+        ch.formation.log_with_time(
+            &FormationPhases {
+                timestamp: Time::from_ns(t),
+                phases: f.fish.iter().map(|x| x.phases[0]).collect(),
+                pairs: rec.pairs.clone(),
+                differences: rec.differences[fi * np..(fi + 1) * np].to_vec(),
+                max_error: rec.errors[fi],
+            },
+            t,
+        );
+    }
+    if let Some(p) = f.obstacle {
+        ch.obstacle.log_with_time(
+            &PosesInFrame {
+                timestamp: stamp(t),
+                frame_id: "tank".into(),
+                poses: pose(p.x, p.y, 0.0, p.heading).into_iter().collect(),
+            },
+            t,
+        );
+    }
+    ch.scene.log_with_time(&scene(out, fi, last_obs), t);
 }
 
 /// Where the three event-like streams (events, link frames, camera
@@ -468,7 +548,9 @@ impl Merge {
                         self.ev += 1;
                     } else if tx == Some(t) {
                         let (at, p) = &out.link_tx[self.tx];
-                        ch.link_tx.log_with_time(&LinkPacket::new(*at, p)?, *at);
+                        let packet = LinkPacket::new(*at, p)
+                            .map_err(|e| SimError::Peer(format!("link: {e}")))?;
+                        ch.link_tx.log_with_time(&packet, *at);
                         self.tx += 1;
                     } else {
                         let o = &out.camera[self.cam];

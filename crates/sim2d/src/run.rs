@@ -123,6 +123,10 @@ pub struct Summary {
     /// air time).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub link: Option<LinkSummary>,
+    /// The run was ended early by its monitor ([`Flow::Stop`], e.g. Ctrl-C);
+    /// the other fields cover the time simulated.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub interrupted: bool,
     /// The formation scenario's results (flattened: `max_antiphase_error`,
     /// `sync_time`, `radio`, ...).
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
@@ -175,6 +179,15 @@ impl RunOutput {
         }
     }
 
+    /// Brings `link_tx` up to the frames the fleet has sent (before a
+    /// [`Monitor::tick`], so that a log written during the run sees them).
+    pub(crate) fn sync_sent(&mut self, fleet: &Fleet) {
+        let sent = fleet.sent();
+        if let Some(new) = sent.get(self.link_tx.len()..) {
+            self.link_tx.extend_from_slice(new);
+        }
+    }
+
     /// Adds the fleet's link notes to the events.
     pub(crate) fn take_notes(&mut self, fleet: &mut Fleet) {
         for (t, fish, kind, text) in fleet.take_notes() {
@@ -188,17 +201,32 @@ impl RunOutput {
     }
 }
 
-/// Receives progress while a scenario runs (progress bars, pacing).
+/// What a [`Monitor`] wants the run to do next.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Flow {
+    /// Go on.
+    Continue,
+    /// End the run now (e.g. on Ctrl-C): the run returns what it has, its
+    /// summary over the time simulated, with [`Summary::interrupted`] set.
+    Stop,
+}
+
+/// Receives the run as it goes (progress bars, pacing, a log written while
+/// the run goes on, a live view).
 pub trait Monitor {
-    /// Called every logged frame with the simulated time and the fraction done.
-    fn tick(&mut self, sim_time: f64, fraction: f64);
+    /// Called after every logged frame with everything recorded so far
+    /// (`out.frames.last()` is the frame just taken; the summary is not yet
+    /// filled in) and the fraction done.
+    fn tick(&mut self, out: &RunOutput, fraction: f64) -> Flow;
 }
 
 /// A monitor that does nothing.
 pub struct Quiet;
 
 impl Monitor for Quiet {
-    fn tick(&mut self, _: f64, _: f64) {}
+    fn tick(&mut self, _: &RunOutput, _: f64) -> Flow {
+        Flow::Continue
+    }
 }
 
 pub(crate) fn frame(world: &World, fleet: &Fleet) -> Frame {
@@ -288,6 +316,7 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
     let mut samples: Vec<(f64, V2)> = Vec::new();
     let mut heads: Vec<(f64, f64)> = Vec::new();
     let mut cam_speed = (0.0, 0u64);
+    let mut interrupted = false;
     out.frames.push(frame(&world, &fleet));
     for k in 1..=total {
         let now_us = world.steps() * u64::from(dt_us);
@@ -334,7 +363,11 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
         }
         if k % log_every == 0 {
             out.frames.push(frame(&world, &fleet));
-            monitor.tick(world.time(), k as f64 / total as f64);
+            out.sync_sent(&fleet);
+            if monitor.tick(&out, k as f64 / total as f64) == Flow::Stop {
+                interrupted = true;
+                break;
+            }
         }
     }
     out.link_tx = fleet.sent().to_vec();
@@ -351,7 +384,7 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
     } else {
         steady_speed(&samples, settle)
     };
-    if speed.is_none() {
+    if speed.is_none() && !interrupted {
         out.events.push(Event {
             t: world.time(),
             kind: "warning".into(),
@@ -381,6 +414,7 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
         camera_speed_cm_s: (cam_speed.1 > 0).then(|| cam_speed.0 / cam_speed.1 as f64 * 100.0),
         yaw_rate_rad_s: Some(yaw),
         link: Some(fleet.summary(world.time())),
+        interrupted,
         ..Summary::default()
     };
     if s.kind == Kind::Turn {
@@ -391,7 +425,7 @@ fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunOutput, SimE
             None
         };
         out.summary.radius_cm = Some(r.unwrap_or(f64::INFINITY)).filter(|r| r.is_finite());
-        if out.summary.radius_cm.is_none() {
+        if out.summary.radius_cm.is_none() && !interrupted {
             out.events.push(Event {
                 t: world.time(),
                 kind: "warning".into(),
@@ -500,6 +534,7 @@ fn run_obstacle(
         obstacle: Some((ob.clone(), ob_start)),
         ..RunOutput::empty(Some(tank.clone()))
     };
+    let mut interrupted = false;
     for task in 0..o.tasks {
         // The simulator's reset: the obstacle back in its gap, the fish at
         // their start poses with the task's jitter, stopped.
@@ -526,13 +561,22 @@ fn run_obstacle(
             }
             if k % log_every == 0 {
                 out.frames.push(frame(&world, &fleet));
+                out.sync_sent(&fleet);
                 let frac =
                     (task as f64 + (k as f64 * s.dt / o.time_limit).min(1.0)) / o.tasks as f64;
-                monitor.tick(world.time(), frac);
+                if monitor.tick(&out, frac) == Flow::Stop {
+                    interrupted = true;
+                    break;
+                }
             }
             if ended {
                 break;
             }
+        }
+        if interrupted {
+            // The task under way is not counted.
+            out.frames.push(frame(&world, &fleet));
+            break;
         }
         if !ended {
             return Err(SimError::param(
@@ -573,6 +617,7 @@ fn run_obstacle(
         tasks: Some(out.tasks.len()),
         personalities: Some(ctl.personalities().iter().map(|p| p.1).collect()),
         link: Some(fleet.summary(world.time())),
+        interrupted,
         ..Summary::default()
     };
     out.link_tx = fleet.sent().to_vec();

@@ -825,6 +825,8 @@ pub struct Server {
     /// The served formation's neighbour pairs (fish indices).
     pairs: Option<Vec<[usize; 2]>>,
     record: Option<RunOutput>,
+    /// The record's log while the tank runs ([`Server::attach_log`]).
+    log: Option<crate::log::SimLog<std::io::BufWriter<std::fs::File>>>,
     frames_sent: u64,
     send_errors: u64,
     max_datagram: usize,
@@ -1071,6 +1073,7 @@ impl Server {
             ready: Vec::new(),
             pairs: formation.map(|f| f.pairs),
             record,
+            log: None,
             frames_sent: 0,
             send_errors: 0,
             max_datagram: 0,
@@ -1231,7 +1234,33 @@ impl Server {
         }
         self.operate()?;
         self.record_frame();
+        if let (Some(log), Some(r)) = (self.log.as_mut(), self.record.as_ref()) {
+            log.advance(r)?;
+        }
         Ok(())
+    }
+
+    /// Writes the record while the tank runs into `log` (an MCAP file
+    /// flushed every simulated second, a live view, or both), from the
+    /// next camera frame on; needs [`ServeConfig::record`].
+    pub fn attach_log(
+        &mut self,
+        log: crate::log::SimLog<std::io::BufWriter<std::fs::File>>,
+    ) -> Result<(), SimError> {
+        if self.record.is_none() {
+            return Err(SimError::param("record", "a log needs ServeConfig::record"));
+        }
+        self.log = Some(log);
+        Ok(())
+    }
+
+    /// Logs the rest of the record into the attached log and closes it
+    /// (after [`Server::run`]); returns its writer, if there was a file.
+    pub fn finish_log(&mut self) -> Result<Option<std::io::BufWriter<std::fs::File>>, SimError> {
+        match (self.log.take(), self.output()) {
+            (Some(log), Some(out)) => log.finish(&out),
+            _ => Ok(None),
+        }
     }
 
     /// The operator rule at a camera frame.

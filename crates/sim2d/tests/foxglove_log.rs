@@ -10,9 +10,13 @@ use foxglove::Decode;
 use foxglove::messages::{FrameTransform, Log, PosesInFrame, SceneUpdate};
 use serde_json::Value;
 use shoal_sim2d::scenario::ObstacleScenario;
-use shoal_sim2d::{FormationScenario, Quiet, RunOutput, Scenario, run};
+use std::io::{Cursor, Seek, SeekFrom, Write};
+use std::sync::{Arc, Mutex};
 
-fn obstacle_run(seed: u64) -> RunOutput {
+use shoal_sim2d::log::{FLUSH_EVERY_NS, LogMeta, SimLog};
+use shoal_sim2d::{Flow, FormationScenario, Monitor, Quiet, RunOutput, Scenario, run};
+
+fn obstacle_scenario(seed: u64) -> Scenario {
     let cfg = ObstacleScenario {
         number: 1,
         fish: 3,
@@ -22,13 +26,98 @@ fn obstacle_run(seed: u64) -> RunOutput {
     };
     let mut s = Scenario::obstacle(cfg, seed);
     s.dt = 2e-3;
-    run(&s, &mut Quiet).unwrap()
+    s
+}
+
+fn obstacle_run(seed: u64) -> RunOutput {
+    run(&obstacle_scenario(seed), &mut Quiet).unwrap()
+}
+
+fn formation_scenario() -> Scenario {
+    let mut s = Scenario::formation(FormationScenario::default(), 2.0, 3);
+    s.log_period = 0.1;
+    s
 }
 
 fn formation_run() -> RunOutput {
-    let mut s = Scenario::formation(FormationScenario::default(), 2.0, 3);
-    s.log_period = 0.1;
-    run(&s, &mut Quiet).unwrap()
+    run(&formation_scenario(), &mut Quiet).unwrap()
+}
+
+/// A file in memory that the test can read while the log writes it.
+#[derive(Clone, Default)]
+struct Shared(Arc<Mutex<Cursor<Vec<u8>>>>);
+
+impl Shared {
+    fn bytes(&self) -> Vec<u8> {
+        self.0.lock().unwrap().get_ref().clone()
+    }
+}
+
+impl Write for Shared {
+    fn write(&mut self, b: &[u8]) -> std::io::Result<usize> {
+        self.0.lock().unwrap().write(b)
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+impl Seek for Shared {
+    fn seek(&mut self, p: SeekFrom) -> std::io::Result<u64> {
+        self.0.lock().unwrap().seek(p)
+    }
+}
+
+/// The file as it was at a simulated time (s).
+type Snapshot = (f64, Vec<u8>);
+
+/// Writes the log during the run, as `shoal sim --mcap` does; stops the
+/// run after `stop_after` ticks; keeps a copy of the file as it was at
+/// tick `snapshot_at` (what a SIGKILL then would leave) with the
+/// simulated time.
+struct Streaming {
+    log: Option<SimLog<Shared>>,
+    file: Shared,
+    ticks: usize,
+    stop_after: usize,
+    snapshot_at: usize,
+    snapshot: Option<Snapshot>,
+}
+
+impl Streaming {
+    fn new(s: &Scenario, stop_after: usize, snapshot_at: usize) -> Self {
+        let file = Shared::default();
+        let log = SimLog::new(Some(file.clone()), None, &LogMeta::of(s)).unwrap();
+        Self {
+            log: Some(log),
+            file,
+            ticks: 0,
+            stop_after,
+            snapshot_at,
+            snapshot: None,
+        }
+    }
+    /// Runs `s` and returns the output and the file.
+    fn run(mut self, s: &Scenario) -> (RunOutput, Vec<u8>, Option<Snapshot>) {
+        let out = run(s, &mut self).unwrap();
+        self.log.take().unwrap().finish(&out).unwrap();
+        (out, self.file.bytes(), self.snapshot)
+    }
+}
+
+impl Monitor for Streaming {
+    fn tick(&mut self, out: &RunOutput, _: f64) -> Flow {
+        self.log.as_mut().unwrap().advance(out).unwrap();
+        self.ticks += 1;
+        if self.ticks == self.snapshot_at {
+            self.snapshot = Some((out.frames.last().unwrap().t, self.file.bytes()));
+        }
+        if self.ticks >= self.stop_after {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
 }
 
 fn mcap_of(out: &RunOutput) -> Vec<u8> {
@@ -196,8 +285,14 @@ fn obstacle_log_is_foxglove_readable_and_deterministic() {
     let (header, meta) = header_and_metadata(&bytes);
     assert_eq!(header.profile, shoal_sim2d::log::PROFILE);
     assert!(header.library.contains("foxglove"), "{}", header.library);
-    assert_eq!(meta.len(), 1);
+    assert_eq!(meta.len(), 2);
     assert_eq!(meta[0].name, "shoal");
+    assert_eq!(meta[1].name, "shoal.end");
+    assert_eq!(meta[1].metadata["interrupted"], "false");
+    assert_eq!(
+        meta[1].metadata["simulated_time_s"],
+        out.summary.sim_time_s.to_string()
+    );
     assert_eq!(meta[0].metadata["scenario"], "obstacle");
     assert_eq!(meta[0].metadata["seed"], "2");
     assert_eq!(meta[0].metadata["shoal_version"], env!("CARGO_PKG_VERSION"));
@@ -243,4 +338,68 @@ fn json_schemas_are_generated_and_complete() {
         assert_eq!(v["properties"]["timestamp"]["type"], "object");
         assert!(v["properties"]["timestamp"]["properties"]["nsec"].is_object());
     }
+}
+
+#[test]
+fn the_log_written_during_the_run_is_the_log_written_after_it() {
+    for s in [obstacle_scenario(2), formation_scenario()] {
+        let (out, during, _) = Streaming::new(&s, usize::MAX, 0).run(&s);
+        assert!(!out.summary.interrupted);
+        assert!(during == mcap_of(&out), "{:?}: other bytes", s.kind);
+    }
+}
+
+#[test]
+fn a_killed_run_leaves_a_readable_log_up_to_the_last_second() {
+    // A 4 s formation run; the copy taken at its 35th frame (3.5 s) is
+    // what a SIGKILL then leaves: no summary, no footer.
+    let mut s = Scenario::formation(FormationScenario::default(), 4.0, 3);
+    s.log_period = 0.1;
+    let (_, _, snap) = Streaming::new(&s, usize::MAX, 35).run(&s);
+    let (t, bytes) = snap.unwrap();
+    assert!(
+        mcap::MessageStream::new(&bytes).is_err() || bytes.len() < 8 || {
+            // Without the end magic the strict reader fails somewhere.
+            mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .any(|m| m.is_err())
+        }
+    );
+    let opts = mcap::read::Options::IgnoreEndMagic.into();
+    let times: Vec<u64> = mcap::MessageStream::new_with_options(&bytes, opts)
+        .unwrap()
+        .map_while(Result::ok)
+        .map(|m| m.log_time)
+        .collect();
+    let last = *times.iter().max().unwrap();
+    let t_ns = (t * 1e9).round() as u64;
+    assert!(
+        t_ns - last <= FLUSH_EVERY_NS + 60_000_000,
+        "t {t} s, last {last} ns"
+    );
+    assert!(times.len() > 100, "{} messages", times.len());
+}
+
+#[test]
+fn a_stopped_run_has_its_summary_and_a_complete_log() {
+    let s = formation_scenario();
+    let (out, bytes, _) = Streaming::new(&s, 8, 0).run(&s);
+    assert!(out.summary.interrupted);
+    // 8 ticks of 0.1 s: stopped at 0.8 s of 2.
+    assert!(
+        (out.summary.sim_time_s - 0.8).abs() < 1e-6,
+        "{}",
+        out.summary.sim_time_s
+    );
+    assert_eq!(out.frames.len(), 9);
+    let (counts, _) = check(&bytes);
+    assert_eq!(counts["/scene"], 9);
+    let (_, meta) = header_and_metadata(&bytes);
+    assert_eq!(meta[1].metadata["interrupted"], "true");
+    // And the obstacle task: the task under way is not counted.
+    let o = obstacle_scenario(2);
+    let (out, bytes, _) = Streaming::new(&o, 5, 0).run(&o);
+    assert!(out.summary.interrupted);
+    assert_eq!(out.tasks.len(), 0);
+    check(&bytes);
 }
