@@ -84,6 +84,7 @@ pub enum EncodeMessage {
         /// Receive errors.
         #[arg(long, default_value_t = 0)]
         rx_errors: u8,
+        /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
     },
@@ -98,6 +99,7 @@ pub enum EncodeMessage {
         /// Result: accepted, rejected, unsupported, busy.
         #[arg(long, default_value = "accepted")]
         result: String,
+        /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
     },
@@ -109,6 +111,7 @@ pub enum EncodeMessage {
         /// Responder clock (ms).
         #[arg(long, default_value_t = 0)]
         t2: u32,
+        /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
     },
@@ -120,6 +123,7 @@ pub enum EncodeMessage {
         /// Direction offset X (rad, > 0 turns right).
         #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
         offset: f64,
+        /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
     },
@@ -147,6 +151,7 @@ pub enum EncodeMessage {
         /// Offsets X1,X2,X3 (rad).
         #[arg(long, value_delimiter = ',', num_args = 1..=3, default_values_t = [0.0, 0.0, 0.0], allow_negative_numbers = true)]
         x: Vec<f64>,
+        /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
     },
@@ -158,6 +163,7 @@ pub enum EncodeMessage {
         /// Frequency ν (Hz, 0.02 Hz steps).
         #[arg(long, allow_negative_numbers = true)]
         freq: f64,
+        /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
     },
@@ -181,11 +187,13 @@ pub enum EncodeMessage {
         /// Mode: idle, swim, safe, host.
         #[arg(long, default_value = "swim")]
         mode: String,
+        /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
     },
     /// STOP.
     Stop {
+        /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
     },
