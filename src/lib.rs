@@ -6,7 +6,9 @@
 //!
 //! Every subcommand lives in its own module under `src/cli/`. Every error,
 //! including a command line that does not parse, is printed as one line on
-//! stderr and the process exits with status 2.
+//! stderr. Exit status: 0 on success, 2 for a usage error (clap's own, or
+//! [`cli::CliError::Usage`]), 1 for a runtime error (I/O, a core crate's
+//! failure), 130 for a run ended by SIGINT/SIGTERM (docs/cli.md).
 
 use std::process::ExitCode;
 
@@ -31,11 +33,11 @@ where
         Ok(()) => ExitCode::SUCCESS,
         Err(err @ cli::CliError::Interrupted(_)) => {
             eprintln!("shoal: {}", cli::one_line(&err));
-            ExitCode::from(130)
+            ExitCode::from(err.exit_code())
         }
         Err(err) => {
             eprintln!("shoal: error: {}", cli::one_line(&err));
-            ExitCode::from(2)
+            ExitCode::from(err.exit_code())
         }
     }
 }

@@ -17,8 +17,12 @@ fn shoal() -> Command {
 }
 
 fn one_line_usage_error(args: &[&str], needle: &str) {
+    one_line_error(args, needle, 2);
+}
+
+fn one_line_error(args: &[&str], needle: &str, status: i32) {
     let out = shoal().args(args).output().unwrap();
-    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    assert_eq!(out.status.code(), Some(status), "{args:?}");
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains(needle), "{err}");
@@ -30,7 +34,8 @@ fn bad_inputs_fail_with_one_line_before_anything_moves() {
         env!("CARGO_MANIFEST_DIR"),
         "/scenarios/control/obstacle.toml"
     );
-    one_line_usage_error(
+    // A device that cannot be opened is a runtime error (status 1).
+    one_line_error(
         &[
             "control",
             sc,
@@ -40,6 +45,7 @@ fn bad_inputs_fail_with_one_line_before_anything_moves() {
             "udp://127.0.0.1:0",
         ],
         "--radio",
+        1,
     );
     one_line_usage_error(
         &["control", sc, "--radio", "/dev/null", "--poses", "tcp://x"],
@@ -206,7 +212,7 @@ fn control_drives_a_robot_process_from_udp_poses_and_stops_it() {
             sc.to_str().unwrap(),
             "--duration",
             "3",
-            "--log",
+            "--output",
             log.to_str().unwrap(),
             "--png",
             png.to_str().unwrap(),

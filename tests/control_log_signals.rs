@@ -78,7 +78,7 @@ impl Run {
             .arg(&sc)
             .args(["--poses", &format!("udp://127.0.0.1:{port}")])
             .args(["--radio", &slave.name().unwrap()])
-            .arg("--log")
+            .arg("--output")
             .arg(log)
             .args(["--json"])
             .args(extra)
@@ -290,7 +290,7 @@ fn refused(args: &[&str], needle: &str) {
         .arg(&sc)
         .args(["--poses", &format!("udp://127.0.0.1:{port}")])
         .args(["--radio", &slave.name().unwrap()])
-        .arg("--log")
+        .arg("--output")
         .arg(&log)
         .args(args)
         .output()
@@ -322,11 +322,12 @@ fn a_run_that_cannot_start_leaves_no_log() {
             "--radio",
             "/dev/nonexistent",
         ])
-        .arg("--log")
+        .arg("--output")
         .arg(&log)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    // A device that cannot be opened is a runtime error.
+    assert_eq!(out.status.code(), Some(1));
     assert!(!log.exists());
 }
 

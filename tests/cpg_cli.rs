@@ -3,8 +3,8 @@
 
 use std::process::{Command, Output};
 
-use shoal_cpg::TransitionLayer;
 use shoal_cpg::dynamic::{DynCommand, Model, Schedule, simulate};
+use shoal_cpg::{ModelSpec, TransitionLayer};
 
 fn shoal(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_shoal"))
@@ -26,9 +26,8 @@ fn parse_csv(text: &str) -> (String, Vec<Vec<f64>>) {
     (header, rows)
 }
 
-const ACCEPTANCE: [&str; 14] = [
+const ACCEPTANCE: [&str; 13] = [
     "cpg",
-    "--model",
     "linear",
     "--freq",
     "1.0",
@@ -45,7 +44,7 @@ const ACCEPTANCE: [&str; 14] = [
 
 fn check_acceptance(model: &str) {
     let mut args = ACCEPTANCE;
-    args[2] = model;
+    args[1] = model;
     let out = shoal(&args);
     assert!(
         out.status.success(),
@@ -59,7 +58,7 @@ fn check_acceptance(model: &str) {
     // Bit-identical to the library (and so to shoal.cpg.simulate).
     let cmd = DynCommand::new(1.0, vec![0.5; 3], vec![0.0; 3], vec![-0.7, -1.6]).unwrap();
     let sim = simulate(
-        &Model::parse(model).unwrap(),
+        &Model::from(model.parse::<ModelSpec>().unwrap()),
         &Schedule::constant(cmd).unwrap(),
         5.0,
         0.001,
@@ -98,6 +97,7 @@ fn acceptance_ijspeert() {
 fn space_separated_negative_lists_and_rk4() {
     let out = shoal(&[
         "cpg",
+        "linear",
         "--method",
         "rk4",
         "--amplitudes",
@@ -122,8 +122,14 @@ fn space_separated_negative_lists_and_rk4() {
 }
 
 fn assert_one_line_error(args: &[&str], needle: &str) {
+    assert_one_line_error_code(args, needle, 2);
+}
+
+/// A runtime error (a file that cannot be read) exits with 1, a usage
+/// error with 2.
+fn assert_one_line_error_code(args: &[&str], needle: &str, code: i32) {
     let out = shoal(args);
-    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    assert_eq!(out.status.code(), Some(code), "{args:?}");
     let err = String::from_utf8(out.stderr).unwrap();
     assert_eq!(err.trim_end().lines().count(), 1, "one line: {err:?}");
     assert!(err.contains(needle), "{err:?} should mention {needle:?}");
@@ -132,14 +138,21 @@ fn assert_one_line_error(args: &[&str], needle: &str) {
 
 #[test]
 fn bad_input_exits_with_one_line() {
-    assert_one_line_error(&["cpg", "--freq", "nan"], "frequency must be finite");
-    assert_one_line_error(&["cpg", "--dt", "0"], "dt must be positive");
-    assert_one_line_error(&["cpg", "--dt", "-0.1"], "dt must be positive");
-    assert_one_line_error(&["cpg", "--duration", "inf"], "duration must be finite");
-    assert_one_line_error(&["cpg", "--freq", "3.5"], "outside [0.5, 3]");
+    assert_one_line_error(
+        &["cpg", "linear", "--freq", "nan"],
+        "frequency must be finite",
+    );
+    assert_one_line_error(&["cpg", "linear", "--dt", "0"], "dt must be positive");
+    assert_one_line_error(&["cpg", "linear", "--dt", "-0.1"], "dt must be positive");
+    assert_one_line_error(
+        &["cpg", "linear", "--duration", "inf"],
+        "duration must be finite",
+    );
+    assert_one_line_error(&["cpg", "linear", "--freq", "3.5"], "outside [0.5, 3]");
     assert_one_line_error(
         &[
             "cpg",
+            "linear",
             "--amplitudes",
             "0.5,-0.5,0.5",
             "--biases=-0.7,-1.6",
@@ -151,6 +164,7 @@ fn bad_input_exits_with_one_line() {
     assert_one_line_error(
         &[
             "cpg",
+            "linear",
             "--amplitudes",
             "0.5,0.5,0.5",
             "--biases=-0.7",
@@ -160,36 +174,66 @@ fn bad_input_exits_with_one_line() {
         "expected 2 values, got 1",
     );
     assert_one_line_error(
-        &["cpg", "--amplitudes", "0.5", "--offsets", "0"],
+        &["cpg", "linear", "--amplitudes", "0.5", "--offsets", "0"],
         "at least 2 joints",
     );
-    assert_one_line_error(&["cpg", "--direction", "1.5"], "direction command X");
     assert_one_line_error(
-        &["cpg", "--model", "ijspeert", "--alpha", "3"],
-        "linear only",
+        &["cpg", "linear", "--direction", "1.5"],
+        "direction command X",
     );
-    assert_one_line_error(
-        &["cpg", "--model", "ijspeert", "--method", "exact"],
-        "not available",
-    );
-    assert_one_line_error(
-        &["cpg", "--speed-table", "/nonexistent.toml"],
+    // Each model's subcommand has only its own constants and methods.
+    assert_one_line_error(&["cpg", "ijspeert", "--alpha", "3"], "'--alpha'");
+    assert_one_line_error(&["cpg", "linear", "--a-r", "3"], "'--a-r'");
+    assert_one_line_error(&["cpg", "ijspeert", "--method", "exact"], "'--method'");
+    assert_one_line_error(&["cpg", "--model", "linear"], "'--model'");
+    assert_one_line_error_code(
+        &["cpg", "linear", "--speed-table", "/nonexistent.toml"],
         "/nonexistent.toml",
+        1,
     );
-    assert_one_line_error(
-        &["cpg", "--schedule", "/nonexistent.toml"],
+    assert_one_line_error_code(
+        &["cpg", "ijspeert", "--schedule", "/nonexistent.toml"],
         "/nonexistent.toml",
+        1,
     );
     // The schedule sets the commands: --freq beside it used to be ignored.
     assert_one_line_error(
-        &["cpg", "--schedule", "/nonexistent.toml", "--freq", "2"],
+        &[
+            "cpg",
+            "linear",
+            "--schedule",
+            "/nonexistent.toml",
+            "--freq",
+            "2",
+        ],
         "--freq",
     );
+    // So is --clamp or --speed-table beside a command the transition layer
+    // does not build.
+    for extra in [&["--clamp"][..], &["--speed-table", "t.toml"][..]] {
+        let mut args = vec![
+            "cpg",
+            "linear",
+            "--amplitudes",
+            "0.5,0.5,0.5",
+            "--biases=-0.7,-1.6",
+        ];
+        args.extend_from_slice(extra);
+        assert_one_line_error(&args, extra[0]);
+    }
 }
 
 #[test]
 fn clamp_is_reported() {
-    let out = shoal(&["cpg", "--freq", "3.5", "--clamp", "--duration", "0.01"]);
+    let out = shoal(&[
+        "cpg",
+        "linear",
+        "--freq",
+        "3.5",
+        "--clamp",
+        "--duration",
+        "0.01",
+    ]);
     assert!(out.status.success());
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(err.contains("warning") && err.contains("3.5"), "{err}");
@@ -197,12 +241,7 @@ fn clamp_is_reported() {
 
 #[test]
 fn help_documents_every_option() {
-    let out = shoal(&["cpg", "--help"]);
-    assert!(out.status.success());
-    let help = String::from_utf8(out.stdout).unwrap();
-    for opt in [
-        "--model",
-        "--method",
+    let common = [
         "--freq",
         "--amplitudes",
         "--biases",
@@ -213,17 +252,33 @@ fn help_documents_every_option() {
         "--speed-table",
         "--duration",
         "--dt",
-        "--alpha",
-        "--beta",
-        "--mu",
-        "--a-r",
-        "--a-x",
-        "--coupling",
         "--output",
+    ];
+    for (model, own, foreign) in [
+        (
+            "linear",
+            &["--method", "--alpha", "--beta", "--mu"][..],
+            &["--a-r", "--a-x", "--coupling"][..],
+        ),
+        (
+            "ijspeert",
+            &["--a-r", "--a-x", "--coupling"][..],
+            &["--method", "--alpha", "--mu"][..],
+        ),
     ] {
-        assert!(help.contains(opt), "--help lacks {opt}");
+        let out = shoal(&["cpg", model, "--help"]);
+        assert!(out.status.success());
+        let help = String::from_utf8(out.stdout).unwrap();
+        for opt in common.iter().chain(own) {
+            assert!(help.contains(opt), "cpg {model} --help lacks {opt}");
+        }
+        for opt in foreign {
+            assert!(!help.contains(opt), "cpg {model} --help has {opt}");
+        }
     }
-    assert!(help.contains("linear") && help.contains("ijspeert"));
+    let out = shoal(&["cpg", "--help"]);
+    let help = String::from_utf8(out.stdout).unwrap();
+    assert!(help.contains("linear") && help.contains("ijspeert") && help.contains("demo"));
 }
 
 #[test]
@@ -240,6 +295,7 @@ fn schedule_file_through_the_transition_layer() {
     let csv = dir.join("out.csv");
     let out = shoal(&[
         "cpg",
+        "linear",
         "--schedule",
         path.to_str().unwrap(),
         "--duration",
@@ -271,8 +327,8 @@ fn schedule_file_through_the_transition_layer() {
         "[[command]]\nt = 0.0\nfreq = 1.0\n[[command]]\nt = 1.0\nfreq = 9.0\n",
     )
     .unwrap();
-    let out = shoal(&["cpg", "--schedule", path.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(2));
+    let out = shoal(&["cpg", "linear", "--schedule", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(1), "a bad file is a runtime error");
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(
         err.contains("schedule command 2") && err.contains("frequency"),
@@ -283,14 +339,44 @@ fn schedule_file_through_the_transition_layer() {
 
 #[test]
 fn demo_prints_the_fig35_sequence_and_takes_no_other_option() {
-    let out = shoal(&["cpg", "--demo"]);
+    let out = shoal(&["cpg", "demo"]);
     assert!(out.status.success());
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(text.contains("Fig. 3.5 sequence"), "{text}");
     assert!(text.contains("continuity"), "{text}");
     // Other options used to be ignored with --demo; now they are errors.
-    let out = shoal(&["cpg", "--demo", "--freq", "nan"]);
+    let out = shoal(&["cpg", "demo", "--freq", "nan"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("--demo") && err.contains("--freq"), "{err}");
+    assert!(err.contains("--freq"), "{err}");
+}
+
+/// The subcommand and `--method` are the text form of shoal-cpg's
+/// `ModelSpec` (the one the Python layer parses).
+#[test]
+fn subcommands_parse_into_the_model_spec() {
+    use clap::Parser;
+    use shoal::cli::{Cli, Command as Sub};
+    for (args, text) in [
+        (&["cpg", "linear"][..], Some("linear")),
+        (
+            &["cpg", "linear", "--method", "exact"][..],
+            Some("linear:exact"),
+        ),
+        (
+            &["cpg", "linear", "--method", "rk4"][..],
+            Some("linear:rk4"),
+        ),
+        (&["cpg", "ijspeert"][..], Some("ijspeert:rk4")),
+        (&["cpg", "demo"][..], None),
+    ] {
+        let cli =
+            Cli::try_parse_from(std::iter::once("shoal").chain(args.iter().copied())).unwrap();
+        let Some(Sub::Cpg(cpg)) = cli.command else {
+            panic!("{args:?}")
+        };
+        let want = text.map(|t| t.parse::<ModelSpec>().unwrap());
+        assert_eq!(cpg.model.spec(), want, "{args:?}");
+    }
+    assert!("ijspeert:exact".parse::<ModelSpec>().is_err());
 }

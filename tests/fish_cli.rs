@@ -9,7 +9,7 @@ use shoal_link::AckResult;
 
 fn cli_angles(args: &[&str]) -> Vec<[f64; 3]> {
     let out = Command::new(env!("CARGO_BIN_EXE_shoal"))
-        .arg("cpg")
+        .args(["cpg", "linear"])
         .args(args)
         .output()
         .expect("run shoal cpg");

@@ -24,25 +24,21 @@ fn json(args: &[&str]) -> Value {
 
 #[test]
 fn neighbors_json_of_fig43() {
-    let v = json(&[
-        "formation",
-        "--diamond",
-        "2,3,4,3,2",
-        "--neighbors",
-        "--json",
-    ]);
+    let v = json(&["formation", "neighbors", "--diamond", "2,3,4,3,2", "--json"]);
     let expected: Value = serde_json::from_str(
         "[[2],[1],[4],[1,3,5],[2,4],[7],[3,6,8],[4,7,9],[5,8],[6,11],[7,10,12],[8,11],[10,14],[11,13]]",
     )
     .unwrap();
     assert_eq!(v["neighbors"], expected);
-    assert_eq!(v.as_object().unwrap().len(), 1);
+    assert_eq!(v["schema_version"], 1);
+    assert_eq!(v.as_object().unwrap().len(), 2);
 }
 
 #[test]
 fn summary_json_of_fig44_run() {
     let v = json(&[
         "formation",
+        "simulate",
         "--diamond",
         "2,3,4,3,2",
         "--duration",
@@ -60,6 +56,7 @@ fn summary_json_of_fig44_run() {
     // Same seed, parallel flag: identical output.
     let w = json(&[
         "formation",
+        "simulate",
         "--diamond",
         "2,3,4,3,2",
         "--duration",
@@ -67,12 +64,14 @@ fn summary_json_of_fig44_run() {
         "--seed",
         "1",
         "--json",
-        "--parallel",
+        "--threads",
+        "2",
     ]);
     assert_eq!(v, w);
     // The adaptive integrator reaches the same state.
     let a = json(&[
         "formation",
+        "simulate",
         "--diamond",
         "2,3,4,3,2",
         "--duration",
@@ -101,6 +100,7 @@ fn csv_outputs_and_graph_file() {
     let df = dir.join("diffs.csv");
     let v = json(&[
         "formation",
+        "simulate",
         "--graph",
         g.to_str().unwrap(),
         "--duration",
@@ -137,16 +137,30 @@ fn csv_outputs_and_graph_file() {
 #[test]
 fn errors_exit_2_with_one_line() {
     for args in [
-        vec!["formation", "--diamond", "2,4"],
-        vec!["formation", "--diamond", "2,3", "--gamma", "-1"],
-        vec!["formation", "--diamond", "2,3", "--gamma", "0"],
-        vec!["formation", "--diamond", "2,3", "--dt", "nan"],
-        vec!["formation", "--graph", "/nonexistent/graph.txt"],
-        vec!["formation"],
-        // Too large for memory: errors, not allocation aborts (exit 134).
-        vec!["formation", "--diamond", "1000000000000", "--json"],
+        vec!["formation", "simulate", "--diamond", "2,4"],
+        vec!["formation", "simulate", "--diamond", "2,3", "--gamma", "-1"],
+        vec!["formation", "simulate", "--diamond", "2,3", "--gamma", "0"],
+        vec!["formation", "simulate", "--diamond", "2,3", "--dt", "nan"],
+        vec!["formation", "simulate"],
         vec![
             "formation",
+            "neighbors",
+            "--diamond",
+            "2,3",
+            "--graph",
+            "g.txt",
+        ],
+        // Too large for memory: errors, not allocation aborts (exit 134).
+        vec![
+            "formation",
+            "simulate",
+            "--diamond",
+            "1000000000000",
+            "--json",
+        ],
+        vec![
+            "formation",
+            "simulate",
             "--diamond",
             "2,3",
             "--duration",
@@ -155,33 +169,35 @@ fn errors_exit_2_with_one_line() {
         ],
         vec![
             "formation",
+            "monte-carlo",
             "--diamond",
             "2,3",
-            "--monte-carlo",
+            "--runs",
             "1000000000",
         ],
         // Options the mode does not read (they used to be ignored).
         vec![
             "formation",
+            "neighbors",
             "--diamond",
             "2,3",
-            "--neighbors",
             "--duration",
             "nan",
         ],
         vec![
             "formation",
+            "spectrum",
             "--diamond",
             "2,3",
-            "--spectrum",
             "--csv-phases",
             "x.csv",
         ],
         vec![
             "formation",
+            "monte-carlo",
             "--diamond",
             "2,3",
-            "--monte-carlo",
+            "--runs",
             "3",
             "--adaptive",
             "1e-6",
@@ -191,15 +207,20 @@ fn errors_exit_2_with_one_line() {
         assert_eq!(code, 2, "{args:?}");
         assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
     }
+    // A file that cannot be read is a runtime error (exit 1).
+    let (code, _, err) = shoal(&["formation", "simulate", "--graph", "/nonexistent/graph.txt"]);
+    assert_eq!(code, 1);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
 }
 
 #[test]
 fn monte_carlo_and_spectrum() {
     let v = json(&[
         "formation",
+        "monte-carlo",
         "--diamond",
         "2,3,4,3,2",
-        "--monte-carlo",
+        "--runs",
         "8",
         "--duration",
         "100",
@@ -208,7 +229,7 @@ fn monte_carlo_and_spectrum() {
         "--json",
     ]);
     assert_eq!(v["fraction"].as_f64().unwrap(), 1.0);
-    let s = json(&["formation", "--diamond", "2,3", "--spectrum", "--json"]);
+    let s = json(&["formation", "spectrum", "--diamond", "2,3", "--json"]);
     let ev: Vec<f64> = s["laplacian_eigenvalues"]
         .as_array()
         .unwrap()

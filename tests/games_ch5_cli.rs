@@ -69,6 +69,7 @@ fn equilibria_json_lists_classified_rest_points() {
     let (rc, out, _) = shoal(&[
         "games",
         "equilibria",
+        "stage",
         "--b",
         "1.5",
         "--c",
@@ -92,7 +93,7 @@ fn equilibria_json_lists_classified_rest_points() {
     assert_eq!(seg[0]["endpoints"].as_array().unwrap().len(), 2);
     assert!(rps.iter().all(|r| r["nash"].is_boolean()));
     // k = 1/2: the closed segment {rho3 = 1/10} is an ES set.
-    let (_, out, _) = shoal(&["games", "equilibria", "--k", "0.5", "--json"]);
+    let (_, out, _) = shoal(&["games", "equilibria", "stage", "--k", "0.5", "--json"]);
     let v = json(&out);
     assert!(
         v["rest_points"]
@@ -151,6 +152,7 @@ fn replicator_csv_and_table() {
     let (rc, out, _) = shoal(&[
         "games",
         "replicator",
+        "stage",
         "--k",
         "0.8",
         "--x0",
@@ -184,13 +186,22 @@ fn bad_input_exits_2_with_one_line() {
             "ALLC,XYZ",
         ],
         vec!["games", "stage-matrix", "--k", "0.3", "--b", "0.5"],
-        vec!["games", "equilibria", "--matrix", "1,2;3"],
+        vec!["games", "equilibria", "matrix", "--matrix", "1,2;3"],
         // Stage-game options do not apply to a general matrix (they used
         // to be ignored).
-        vec!["games", "equilibria", "--matrix", "0,1;1,0", "--k", "nan"],
+        vec![
+            "games",
+            "equilibria",
+            "matrix",
+            "--matrix",
+            "0,1;1,0",
+            "--k",
+            "nan",
+        ],
         vec![
             "games",
             "replicator",
+            "matrix",
             "--matrix",
             "0,1;1,0",
             "--strategies",
@@ -212,13 +223,14 @@ fn bad_input_exits_2_with_one_line() {
         vec![
             "games", "fermi", "--eta", "1.0", "--runs", "5", "--k-min", "2", "--quiet",
         ],
-        vec!["games", "replicator", "--x0", "0.5,0.6,0.1"],
+        vec!["games", "replicator", "stage", "--x0", "0.5,0.6,0.1"],
         // Audit regressions: used to run for minutes (O(m)), write a CSV of
         // NaN, or abort on a 48 TB allocation.
         vec!["games", "stage-matrix", "--k", "0.3", "--m", "4000000000"],
         vec![
             "games",
             "replicator",
+            "stage",
             "--x0",
             "0.3,0.3,0.4",
             "--k",
@@ -237,7 +249,14 @@ fn bad_input_exits_2_with_one_line() {
 /// (`--k 1e300`) or lose the interior ESS (`[[0, 1e9], [1e9, 0]]`).
 #[test]
 fn equilibria_with_large_payoffs() {
-    let (rc, out, err) = shoal(&["games", "equilibria", "--matrix", "0,1e9;1e9,0", "--json"]);
+    let (rc, out, err) = shoal(&[
+        "games",
+        "equilibria",
+        "matrix",
+        "--matrix",
+        "0,1e9;1e9,0",
+        "--json",
+    ]);
     assert_eq!(rc, 0, "{err}");
     let v = json(&out);
     let rp = v["rest_points"].as_array().unwrap();
@@ -245,9 +264,9 @@ fn equilibria_with_large_payoffs() {
     let ess: Vec<_> = rp.iter().filter(|r| r["class"] == "ESS").collect();
     assert_eq!(ess.len(), 1);
     assert_eq!(ess[0]["point"], serde_json::json!([0.5, 0.5]));
-    let (rc, small, _) = shoal(&["games", "equilibria", "--k", "0.45", "--json"]);
+    let (rc, small, _) = shoal(&["games", "equilibria", "stage", "--k", "0.45", "--json"]);
     assert_eq!(rc, 0);
-    let (rc, big, _) = shoal(&["games", "equilibria", "--k", "1e300", "--json"]);
+    let (rc, big, _) = shoal(&["games", "equilibria", "stage", "--k", "1e300", "--json"]);
     assert_eq!(rc, 0);
     // Every vertex is a rest point, whatever the payoffs. (Beyond that, at
     // k = 1e300 payoffs of order 1 are below the relative tolerance

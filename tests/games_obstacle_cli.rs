@@ -62,13 +62,13 @@ fn fit_another_table_and_scan() {
     assert_eq!(v["scan"].as_array().unwrap().len(), 4);
     std::fs::write(&path, "label,1,2\nbox,0.5\n").unwrap();
     let (code, _, err) = shoal(&["games", "fit", "--table", path.to_str().unwrap()]);
-    assert_eq!(code, 2);
+    assert_eq!(code, 1, "a bad file is a runtime error");
     assert!(
         err.contains("malformed success-rate table") && err.lines().count() == 1,
         "{err}"
     );
     let (code, _, _) = shoal(&["games", "fit", "--table", "/nonexistent/x.csv"]);
-    assert_eq!(code, 2);
+    assert_eq!(code, 1);
 }
 
 #[test]
@@ -158,7 +158,6 @@ fn sweep_reduced_thesis_grid() {
     let v = json(&[
         "games",
         "sweep",
-        "--preset",
         "thesis",
         "--runs",
         "3",
@@ -171,7 +170,7 @@ fn sweep_reduced_thesis_grid() {
         "--threshold-frac",
         "0.1,1.0",
         "--json",
-        "--no-progress",
+        "--quiet",
     ]);
     let pts = v["points"].as_array().unwrap();
     assert_eq!(pts.len(), 8);
@@ -181,8 +180,10 @@ fn sweep_reduced_thesis_grid() {
             assert!((0.0..=1.0).contains(&x), "{k} {p}");
         }
     }
-    assert!(v["wall_seconds"].as_f64().unwrap() > 0.0);
     assert_eq!(v["total_tasks"], 8 * 3 * 1000);
+    assert_eq!(v["schema_version"], 1);
+    // Timings only under --timings: the same seed gives the same bytes.
+    assert!(v.get("wall_seconds").is_none() && v.get("threads").is_none());
 }
 
 #[test]
@@ -190,12 +191,11 @@ fn sweep_experiments_preset() {
     let v = json(&[
         "games",
         "sweep",
-        "--preset",
         "experiments",
         "--runs",
         "50",
         "--json",
-        "--no-progress",
+        "--quiet",
     ]);
     let pts = v["points"].as_array().unwrap();
     assert_eq!(pts.len(), 8);
@@ -216,10 +216,12 @@ fn typed_errors_exit_2_with_one_line() {
         vec!["games", "obstacle", "--schedule", "1:1,x:2"],
         vec!["games", "obstacle", "--preset", "6.99"],
         vec![
-            "games", "sweep", "--fish", "1", "--runs", "1", "--tasks", "10",
+            "games", "sweep", "thesis", "--fish", "1", "--runs", "1", "--tasks", "10",
         ],
-        vec!["games", "sweep", "--preset", "nope"],
-        vec!["games", "sweep", "--lambda", "0.5,abc"],
+        vec!["games", "sweep", "nope"],
+        vec!["games", "sweep", "thesis", "--lambda", "0.5,abc"],
+        vec!["games", "sweep", "experiments", "--fish", "2"],
+        vec!["games", "fit", "--rmse-max", "0.01"],
         vec!["games", "fit", "--beta", "0"],
         vec!["games", "fit", "--scan-beta", "1:2"],
     ] {

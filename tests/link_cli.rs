@@ -433,7 +433,6 @@ fn bad_numbers_are_one_line_errors() {
         ],
         &["link", "decode", ""],
         &["link", "decode", "0"],
-        &["robot", "--port", "/nonexistent"],
         &["robot", "--port", "/nonexistent", "--id", "0"],
         &["robot", "--port", "/nonexistent", "--host", "255"],
         &["robot", "--port", "/nonexistent", "--safe", "gait:100,0"],
@@ -507,7 +506,7 @@ fn robot_options_are_checked_and_named_before_the_port_is_opened() {
         assert!(err.contains(want), "{args:?}: {err}");
         assert!(!err.contains("nonexistent-shoal-port"), "{args:?}: {err}");
     }
-    // With good options, the port is the problem.
+    // With good options, the port is the problem: a runtime error.
     let out = shoal()
         .args([
             "robot",
@@ -518,7 +517,8 @@ fn robot_options_are_checked_and_named_before_the_port_is_opened() {
         ])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    // A port that cannot be opened is a runtime error (status 1).
+    assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8(out.stderr).unwrap();
     assert!(err.contains("/nonexistent-shoal-port"), "{err}");
 }

@@ -74,7 +74,7 @@ impl Run {
         let (master, slave) = TTYPort::pair().unwrap();
         let port = serialport::SerialPort::name(&slave).unwrap();
         let mut child = shoal()
-            .args(["link", "monitor", "--port", &port, "--json", "--log"])
+            .args(["link", "monitor", "--port", &port, "--json", "--output"])
             .arg(log)
             .stdout(Stdio::piped())
             .stderr(Stdio::null())
@@ -288,7 +288,7 @@ fn a_run_that_cannot_start_leaves_no_log() {
         let out = shoal()
             .args(["link", "monitor"])
             .args(args)
-            .arg("--log")
+            .arg("--output")
             .arg(&log)
             .output()
             .unwrap();

@@ -97,7 +97,7 @@ fn unknown_key_in_scenario_is_an_error_with_line() {
         "kind = \"swim\"\nduration = 2.0\n\n[camera]\nperiod = 0.04\nnoize = 1\n",
     )
     .unwrap();
-    let out = shoal(&["sim", p.to_str().unwrap()]);
+    let out = shoal(&["sim", "run", p.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("noize"), "{err}");
@@ -119,6 +119,7 @@ fn scenario_file_runs_and_same_seed_gives_same_bytes() {
         let g = tmp(&format!("run{k}.png"));
         let out = shoal(&[
             "sim",
+            "run",
             p.to_str().unwrap(),
             "--mcap",
             m.to_str().unwrap(),
@@ -213,7 +214,7 @@ fn formation_prints_antiphase_summary() {
     assert!(c["sync_time"].is_null(), "{c}");
     // The shipped scenario file runs; bad values exit 2.
     let file = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/formation.toml");
-    let f = json(&shoal(&["sim", file, "--dt", "0.002", "--json"]));
+    let f = json(&shoal(&["sim", "run", file, "--dt", "0.002", "--json"]));
     assert_eq!(f["fish"], 7);
     assert!(f["max_antiphase_error"].as_f64().unwrap() < 0.1, "{f}");
     // In the thesis's 3 m tank the run ends at the far wall.
@@ -234,28 +235,79 @@ fn formation_prints_antiphase_summary() {
 }
 
 #[test]
-fn an_option_the_target_does_not_read_is_an_error_naming_it() {
+fn an_option_the_simulation_does_not_read_is_a_usage_error_from_clap() {
     // These used to be accepted and ignored (`--freq nan` ran the obstacle
-    // scenario as if it were not there).
+    // scenario as if it were not there), then rejected by a hand-made
+    // table; now each subcommand has only the options it reads.
     for (args, option) in [
         (&["sim", "obstacle", "--freq", "nan"][..], "--freq"),
+        (&["sim", "obstacle", "--freq", "1"][..], "--freq"),
         (&["sim", "obstacle", "--duration", "5"][..], "--duration"),
         (&["sim", "swim", "--fish", "3"][..], "--fish"),
         (&["sim", "turn", "--gamma", "1.5"][..], "--gamma"),
         (&["sim", "formation", "--offset", "0.5"][..], "--offset"),
         (&["sim", "default", "--seed", "3"][..], "--seed"),
         (
-            &["sim", "scenarios/swim.toml", "--tasks", "3"][..],
+            &["sim", "run", "scenarios/swim.toml", "--tasks", "3"][..],
             "--tasks",
         ),
+        (
+            &["sim", "swim", "--poses-to", "udp://127.0.0.1:9"][..],
+            "--poses-to",
+        ),
+        (&["sim", "serve", "x.toml", "--freq", "1"][..], "--freq"),
+        (&["sim", "serve", "x.toml", "--realtime"][..], "--realtime"),
     ] {
         let out = shoal(args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
         assert!(
-            err.contains(option) && err.contains("does not apply"),
+            err.contains(&format!("unexpected argument '{option}'")),
             "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
+fn json_summaries_carry_a_schema_version_and_repeat_byte_for_byte() {
+    for args in [
+        &["sim", "swim", "--duration", "0.5", "--json"][..],
+        &[
+            "sim",
+            "turn",
+            "--duration",
+            "0.5",
+            "--offset",
+            "-0.5",
+            "--json",
+        ],
+        &["sim", "obstacle", "--fish", "2", "--tasks", "1", "--json"],
+        &[
+            "sim",
+            "formation",
+            "--diamond",
+            "2",
+            "--duration",
+            "0.5",
+            "--coupling-start",
+            "0.2",
+            "--json",
+        ],
+    ] {
+        let a = shoal(args);
+        let b = shoal(args);
+        assert!(
+            a.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&a.stderr)
+        );
+        assert_eq!(a.stdout, b.stdout, "{args:?}: same seed, same bytes");
+        let v = json(&a);
+        assert_eq!(v["schema_version"], 1, "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&a.stdout).starts_with("{\n  \"schema_version\": 1,"),
+            "{args:?}: schema_version first"
         );
     }
 }

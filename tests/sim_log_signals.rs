@@ -150,7 +150,7 @@ fn a_run_that_cannot_start_leaves_no_log() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--live \"nowhere:99999\""), "{err}");
     assert!(!path.exists());
-    // A directory that does not exist.
+    // A directory that does not exist: a runtime error (status 1).
     let out = shoal()
         .args([
             "sim",
@@ -163,10 +163,10 @@ fn a_run_that_cannot_start_leaves_no_log() {
         ])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
+    assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/nonexistent/x.mcap"));
     // A port already taken: the live view cannot start, and the log it
-    // would have gone with is removed.
+    // would have gone with is removed (a runtime error, status 1).
     let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let port = taken.local_addr().unwrap().port();
     let out = shoal()
@@ -178,7 +178,7 @@ fn a_run_that_cannot_start_leaves_no_log() {
         .unwrap();
     assert_eq!(
         out.status.code(),
-        Some(2),
+        Some(1),
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );

@@ -1,4 +1,4 @@
-//! Software in the loop through the real binary: `shoal sim --serve` (the
+//! Software in the loop through the real binary: `shoal sim serve` (the
 //! tank behind pseudo-terminals and a UDP camera) and `shoal control` as
 //! separate processes. The test relays the camera's datagrams from the tank
 //! to the controller, watching the poses; the fish reach their targets,
@@ -81,11 +81,11 @@ fn free_udp_port() -> u16 {
     s.local_addr().unwrap().port()
 }
 
-/// Starts `shoal sim --serve` sending its camera to `relay_port`; returns
+/// Starts `shoal sim serve` sending its camera to `relay_port`; returns
 /// the process, its stdout lines and the first (ready) line.
 fn serve(scenario: &Path, relay_port: u16, extra: &[&str]) -> (Guard, Receiver<String>, Value) {
     let mut child = shoal()
-        .args(["sim", "--serve"])
+        .args(["sim", "serve"])
         .arg(scenario)
         .args(["--poses-to", &format!("udp://127.0.0.1:{relay_port}")])
         .args(["--json", "--duration", "55", "--seed", "3"])
@@ -110,7 +110,7 @@ fn control(scenario: &Path, radio: &str, port: u16, log: &Path) -> (Guard, Recei
         .arg(scenario)
         .args(["--radio", radio])
         .args(["--poses", &format!("udp://127.0.0.1:{port}")])
-        .args(["--duration", "50", "--json", "--log"])
+        .args(["--duration", "50", "--json", "--output"])
         .arg(log)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
@@ -237,7 +237,7 @@ fn control_drives_the_served_tank_to_the_targets_and_sigterm_stops_every_fish() 
     std::thread::sleep(Duration::from_millis(300));
     tank.sigterm();
     let st = tank.wait(Duration::from_secs(20));
-    assert!(st.success(), "shoal sim --serve: {st}");
+    assert!(st.success(), "shoal sim serve: {st}");
     let s = last_json(&tank_out);
     assert_eq!(s["serve"], "summary", "{s}");
     assert_eq!(s["end"], "stopped", "{s}");
@@ -332,22 +332,22 @@ fn bad_serve_command_lines_fail_with_one_line_before_anything_starts() {
     let sc = sc.to_str().unwrap();
     let to = "udp://127.0.0.1:9";
     one_line_usage_error(
-        &["sim", "--serve", "/nonexistent.toml", "--poses-to", to],
+        &["sim", "serve", "/nonexistent.toml", "--poses-to", to],
         "nonexistent.toml",
     );
     one_line_usage_error(
-        &["sim", "--serve", sc, "--poses-to", "tcp://127.0.0.1:9"],
+        &["sim", "serve", sc, "--poses-to", "tcp://127.0.0.1:9"],
         "poses-to",
     );
     one_line_usage_error(
-        &["sim", "--serve", sc, "--poses-to", "udp://127.0.0.1"],
+        &["sim", "serve", sc, "--poses-to", "udp://127.0.0.1"],
         "poses-to",
     );
-    one_line_usage_error(&["sim", "--serve", sc], "--poses-to");
+    one_line_usage_error(&["sim", "serve", sc], "--poses-to");
     // The on-board coupling's options need a formation scenario, and a
     // formation's gamma must be finite.
     for opt in [&["--gamma", "2"][..], &["--rate", "4"], &["--uncoupled"]] {
-        let mut args = vec!["sim", "--serve", sc, "--poses-to", to];
+        let mut args = vec!["sim", "serve", sc, "--poses-to", to];
         args.extend_from_slice(opt);
         one_line_usage_error(&args, "formation's on-board coupling");
     }
@@ -355,39 +355,31 @@ fn bad_serve_command_lines_fail_with_one_line_before_anything_starts() {
     std::fs::write(&pair, PAIR).unwrap();
     let pair = pair.to_str().unwrap();
     one_line_usage_error(
-        &["sim", "--serve", pair, "--poses-to", to, "--gamma", "nan"],
+        &["sim", "serve", pair, "--poses-to", to, "--gamma", "nan"],
         "--gamma must be finite",
     );
-    // Options of the other modes are errors with --serve, and --serve's own
+    // Options of the other modes are errors with `serve`, and `serve`'s own
     // options are errors without it.
     one_line_usage_error(
-        &["sim", "--serve", sc, "--poses-to", to, "--freq", "1"],
-        "--freq does not apply to `sim --serve`",
+        &["sim", "serve", sc, "--poses-to", to, "--freq", "1"],
+        "unexpected argument '--freq'",
     );
     one_line_usage_error(
-        &["sim", "--serve", sc, "--poses-to", to, "--realtime"],
+        &["sim", "serve", sc, "--poses-to", to, "--realtime"],
         "--realtime",
     );
     one_line_usage_error(
-        &["sim", "--serve", sc, "--poses-to", to, "--obstacle", "2"],
+        &["sim", "serve", sc, "--poses-to", to, "--obstacle", "2"],
         "obstacle scenario",
     );
     one_line_usage_error(
-        &[
-            "sim",
-            "--serve",
-            sc,
-            "--poses-to",
-            to,
-            "--link-dir",
-            "/tmp/x",
-        ],
+        &["sim", "serve", sc, "--poses-to", to, "--link-dir", "/tmp/x"],
         "--link-dir",
     );
     one_line_usage_error(
         &[
             "sim",
-            "--serve",
+            "serve",
             sc,
             "--poses-to",
             to,
@@ -399,12 +391,21 @@ fn bad_serve_command_lines_fail_with_one_line_before_anything_starts() {
         "--link",
     );
     one_line_usage_error(
-        &["sim", "--serve", sc, "--poses-to", to, "--duration", "nan"],
+        &["sim", "serve", sc, "--poses-to", to, "--duration", "nan"],
         "--duration",
     );
-    one_line_usage_error(&["sim", "swim", "--poses-to", to], "--serve");
-    one_line_usage_error(&["sim", "swim", "--radio", "shared"], "--serve");
-    one_line_usage_error(&["sim", "swim", "--serve", sc, "--poses-to", to], "--serve");
+    one_line_usage_error(
+        &["sim", "swim", "--poses-to", to],
+        "unexpected argument '--poses-to'",
+    );
+    one_line_usage_error(
+        &["sim", "swim", "--radio", "shared"],
+        "unexpected argument '--radio'",
+    );
+    one_line_usage_error(
+        &["sim", "swim", "--serve", sc, "--poses-to", to],
+        "unexpected argument '--serve'",
+    );
     let bad = dir.join("bad.toml");
     std::fs::write(
         &bad,
@@ -412,21 +413,21 @@ fn bad_serve_command_lines_fail_with_one_line_before_anything_starts() {
     )
     .unwrap();
     one_line_usage_error(
-        &["sim", "--serve", bad.to_str().unwrap(), "--poses-to", to],
+        &["sim", "serve", bad.to_str().unwrap(), "--poses-to", to],
         "bad.toml:",
     );
     // A fish that does not fit the tank.
     let wall = dir.join("wall.toml");
     std::fs::write(&wall, GOTO.replace("x = 0.5, y = 1.4", "x = 0.1, y = 1.4")).unwrap();
     one_line_usage_error(
-        &["sim", "--serve", wall.to_str().unwrap(), "--poses-to", to],
+        &["sim", "serve", wall.to_str().unwrap(), "--poses-to", to],
         "fish[0].start",
     );
-    let help = shoal().args(["sim", "--help"]).output().unwrap();
+    let help = shoal().args(["sim", "serve", "--help"]).output().unwrap();
     assert!(help.status.success());
     let text = String::from_utf8_lossy(&help.stdout);
     assert!(
-        text.contains("--serve <SCENARIO>") && text.contains("Software in the loop"),
+        text.contains("serve [OPTIONS] <SCENARIO>") && text.contains("Software in the loop"),
         "{text}"
     );
 }

@@ -2,12 +2,76 @@
 # Each area keeps its own section; keep them in the order of the thesis chapters.
 __version__: str
 
-# ---- cpg (thesis ch. 3) ----
-from typing import Any, Callable, Dict, List, Optional, Tuple
+# Records returned by the native functions are TypedDicts: they exist for
+# type checkers only (`@type_check_only`; at run time they are plain dicts),
+# import them under `if TYPE_CHECKING:`.
+from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union, type_check_only
 
 import numpy as np
 import numpy.typing as npt
-from typing_extensions import final
+from typing_extensions import NotRequired, TypeAlias, TypedDict, final
+
+#: A JSON value as Python objects (packets, summaries).
+Json: TypeAlias = Union[None, bool, int, float, str, List["Json"], Dict[str, "Json"]]
+#: A JSON object.
+JsonObject: TypeAlias = Dict[str, Json]
+
+def cli(argv: List[str]) -> int: ...
+
+# ---- cpg (thesis ch. 3) ----
+@type_check_only
+class CpgCommand(TypedDict):
+    freq: float
+    amplitudes: List[float]
+    biases: List[float]
+    offsets: List[float]
+
+@type_check_only
+class TimedCommand(TypedDict):
+    t: float
+    freq: float
+    amplitudes: List[float]
+    biases: List[float]
+    offsets: List[float]
+
+@type_check_only
+class ScheduleEntry(TypedDict):
+    t: float
+    freq: float
+    amplitudes: NotRequired[List[float]]
+    biases: NotRequired[List[float]]
+    offsets: NotRequired[List[float]]
+    direction: NotRequired[float]
+    clamp: NotRequired[bool]
+
+@type_check_only
+class ClampedValues(TypedDict, total=False):
+    freq: float
+    direction: float
+
+@type_check_only
+class CpgState(TypedDict):
+    r: npt.NDArray[np.float64]
+    dr: npt.NDArray[np.float64]
+    x: npt.NDArray[np.float64]
+    dx: npt.NDArray[np.float64]
+    phi: npt.NDArray[np.float64]
+    dphi: npt.NDArray[np.float64]
+
+@type_check_only
+class ApsoHistory(TypedDict):
+    iteration: List[int]
+    inertia: npt.NDArray[np.float64]
+    best: npt.NDArray[np.float64]
+    mean: npt.NDArray[np.float64]
+
+@type_check_only
+class ApsoResult(TypedDict):
+    best_position: npt.NDArray[np.float64]
+    best_fitness: float
+    best_iteration: int
+    evaluations: int
+    history: ApsoHistory
 
 @final
 class CpgModel:
@@ -18,10 +82,19 @@ class CpgModel:
         amplitudes: List[float],
         biases: List[float],
         offsets: Optional[List[float]] = None,
-        options: Optional[Dict[str, Any]] = None,
+        *,
+        method: Optional[str] = None,
+        alpha: Optional[float] = None,
+        beta: Optional[float] = None,
+        mu: Optional[float] = None,
+        a_r: Optional[float] = None,
+        a_x: Optional[float] = None,
+        coupling: Optional[float] = None,
     ) -> CpgModel: ...
     @property
     def model(self) -> str: ...
+    @property
+    def method(self) -> str: ...
     @property
     def joints(self) -> int: ...
     @property
@@ -33,7 +106,7 @@ class CpgModel:
         biases: List[float],
         offsets: Optional[List[float]] = None,
     ) -> None: ...
-    def command(self) -> Dict[str, Any]: ...
+    def command(self) -> CpgCommand: ...
     def step(
         self, dt: float, steps: int = 1, correction: Optional[npt.NDArray[np.float64]] = None
     ) -> None: ...
@@ -49,7 +122,7 @@ class CpgModel:
     def amplitudes(self) -> npt.NDArray[np.float64]: ...
     @property
     def offsets(self) -> npt.NDArray[np.float64]: ...
-    def get_state(self) -> Dict[str, npt.NDArray[np.float64]]: ...
+    def get_state(self) -> CpgState: ...
     def set_state(
         self,
         r: List[float],
@@ -67,10 +140,10 @@ class CpgTransitionLayer:
     ) -> CpgTransitionLayer: ...
     @staticmethod
     def from_toml(text: str) -> CpgTransitionLayer: ...
-    def command(self, freq: float, direction: float) -> Dict[str, Any]: ...
+    def command(self, freq: float, direction: float) -> CpgCommand: ...
     def command_clamped(
         self, freq: float, direction: float
-    ) -> Tuple[Dict[str, Any], Dict[str, float]]: ...
+    ) -> Tuple[CpgCommand, ClampedValues]: ...
     def lookup(self, freq: float) -> Tuple[List[float], List[float]]: ...
     def rows(self) -> List[Tuple[float, List[float], List[float], str]]: ...
     @property
@@ -81,12 +154,20 @@ class CpgTransitionLayer:
 
 def cpg_simulate(
     model: str,
-    schedule: List[Dict[str, Any]],
+    schedule: Sequence[Union[ScheduleEntry, TimedCommand]],
     duration: float,
     dt: float,
-    options: Optional[Dict[str, Any]] = None,
+    *,
+    method: Optional[str] = None,
+    alpha: Optional[float] = None,
+    beta: Optional[float] = None,
+    mu: Optional[float] = None,
+    a_r: Optional[float] = None,
+    a_x: Optional[float] = None,
+    coupling: Optional[float] = None,
+    speed_table: Optional[str] = None,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
-def cpg_load_schedule(path: str, speed_table: Optional[str] = None) -> List[Dict[str, Any]]: ...
+def cpg_load_schedule(path: str, speed_table: Optional[str] = None) -> List[TimedCommand]: ...
 def cpg_fig35_commands() -> List[Tuple[float, float, float, str]]: ...
 def cpg_servo_pulses(
     theta: List[float],
@@ -98,12 +179,36 @@ def cpg_servo_pulses(
 def apso_optimize(
     fitness: Callable[[npt.NDArray[np.float64]], float],
     bounds: List[Tuple[float, float]],
-    options: Optional[Dict[str, Any]] = None,
-) -> Dict[str, Any]: ...
+    *,
+    particles: Optional[int] = None,
+    iterations: Optional[int] = None,
+    c1: Optional[float] = None,
+    c2: Optional[float] = None,
+    w0: Optional[float] = None,
+    repeats: Optional[int] = None,
+    velocity_limit: Optional[float] = None,
+    maximize: Optional[bool] = None,
+    seed: Optional[int] = None,
+) -> ApsoResult: ...
 
 # ---- end cpg ----
 
 # ---- formation (thesis ch. 4) ----
+@type_check_only
+class MonteCarloResult(TypedDict):
+    converged: int
+    fraction: float
+    final_errors: npt.NDArray[np.float64]
+    sync_times: List[Optional[float]]
+
+@type_check_only
+class ChannelResult(TypedDict):
+    times: npt.NDArray[np.float64]
+    errors: npt.NDArray[np.float64]
+    final_phases: npt.NDArray[np.float64]
+    steady_max: float
+    steady_mean: float
+
 @final
 class FormationLayout:
     @staticmethod
@@ -170,7 +275,7 @@ def formation_monte_carlo(
     tol: float = 1e-6,
     omega: float = 0.0,
     gamma: float = 1.0,
-) -> Dict[str, Any]: ...
+) -> MonteCarloResult: ...
 def formation_channel(
     graph: PhaseGraph,
     theta0: npt.NDArray[np.float64],
@@ -183,7 +288,7 @@ def formation_channel(
     bits: Optional[int] = None,
     receiver: str = "from-sample",
     steady_fraction: float = 0.2,
-) -> Dict[str, Any]: ...
+) -> ChannelResult: ...
 def formation_coupled_cpgs(
     graph: PhaseGraph,
     first_phases: List[float],
@@ -203,6 +308,63 @@ def formation_coupled_cpgs(
 
 
 # ---- games5: cooperation in robot water polo (thesis ch. 5) ----
+@type_check_only
+class NashRecord(TypedDict):
+    extreme: List[Tuple[List[float], List[float], Tuple[float, float]]]
+    subsets: List[Tuple[List[List[float]], List[List[float]]]]
+
+@type_check_only
+class CorrelatedRecord(TypedDict):
+    p: npt.NDArray[np.float64]
+    payoffs: Tuple[float, float]
+    welfare: float
+
+# "class" is a keyword: functional form (listed in stubtest-allowlist.txt).
+RestSetRecord = TypedDict(
+    "RestSetRecord",
+    {
+        "kind": str,
+        "class": str,
+        "nash": bool,
+        "neutrally_stable": bool,
+        "stable": bool,
+        "support": List[int],
+        "vertices": npt.NDArray[np.float64],
+        "eigenvalues": List[Tuple[float, float]],
+        "parent": Optional[int],
+    },
+)
+
+@type_check_only
+class BifurcationRow(TypedDict):
+    k_lo: float
+    k_hi: float
+    at_bifurcation: bool
+    k: float
+    rest_points: List[RestSetRecord]
+
+@type_check_only
+class BifurcationTable(TypedDict):
+    bifurcations: List[float]
+    bifurcations_raw: List[float]
+    rows: List[BifurcationRow]
+
+@type_check_only
+class FermiRecord(TypedDict):
+    eta: npt.NDArray[np.float64]
+    shares: npt.NDArray[np.float64]
+    eps_k: npt.NDArray[np.float64]
+    frac_k_max: npt.NDArray[np.float64]
+    mean_k: npt.NDArray[np.float64]
+    mean_games: npt.NDArray[np.float64]
+    absorbed: npt.NDArray[np.float64]
+    stage_games: int
+
+GAMES_ALLC: Tuple[float, float, float]
+GAMES_TFT: Tuple[float, float, float]
+GAMES_STFT: Tuple[float, float, float]
+GAMES_THESIS_ETAS: List[float]
+
 def games_snowdrift(
     b: float, c: float, k: float
 ) -> Tuple[npt.NDArray[np.float64], List[Tuple[float, float]], List[float]]: ...
@@ -211,17 +373,17 @@ def games_stage_matrix(
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def games_nash(
     a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
-) -> List[Dict[str, Any]]: ...
+) -> List[NashRecord]: ...
 def games_correlated(
     a: npt.NDArray[np.float64], b: npt.NDArray[np.float64], objective: str = "max"
-) -> Dict[str, Any]: ...
+) -> CorrelatedRecord: ...
 def games_is_correlated(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],
     p: npt.NDArray[np.float64],
     tol: float = 1e-9,
 ) -> bool: ...
-def games_rest_points(a: npt.NDArray[np.float64]) -> List[Dict[str, Any]]: ...
+def games_rest_points(a: npt.NDArray[np.float64]) -> List[RestSetRecord]: ...
 def games_replicator(
     a: npt.NDArray[np.float64], x0: List[float], t_end: float, dt: float = 0.01, every: int = 1
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
@@ -236,7 +398,7 @@ def games_table(
     k_min: float = 0.01,
     k_max: float = 2.5,
     grid: int = 200,
-) -> Dict[str, Any]: ...
+) -> BifurcationTable: ...
 def games_fermi_sweep(
     strategies: str,
     b: float,
@@ -252,40 +414,157 @@ def games_fermi_sweep(
     k_max: float = 1.5,
     max_games: int = 10000000,
     fixed_games: Optional[int] = None,
-) -> Dict[str, Any]: ...
+) -> FermiRecord: ...
 
 # ---- end games5 ----
 
 # ---- games6: obstacle-removal game (thesis ch. 6) ----
-from typing import Any, Dict, List, Optional, Tuple
+OBSTACLE_BETA: float
+OBSTACLE_SWEEP_N: List[int]
+OBSTACLE_SWEEP_LAMBDAS: List[float]
+OBSTACLE_SWEEP_THRESHOLD_FRACS: List[float]
+OBSTACLE_SWEEP_RUNS: int
+OBSTACLE_SIM_TASKS: int
+OBSTACLE_EXPERIMENT_TASKS: int
+OBSTACLE_TABLE_6_2: List[Tuple[float, float, float, float]]
+OBSTACLE_TABLE_6_3: List[Tuple[int, int, float, float, float]]
 
-def obstacle_success_probability(n_c: float, threshold: float, beta: float = 10.0) -> float: ...
+@type_check_only
+class ObstacleTrace(TypedDict):
+    role_percent: npt.NDArray[np.float64]
+    role_counts: npt.NDArray[np.uint64]
+    personalities: npt.NDArray[np.float64]
+    roles: npt.NDArray[np.uint8]
+    initiator: npt.NDArray[np.uint32]
+    n_c: npt.NDArray[np.uint32]
+    n_b: npt.NDArray[np.uint32]
+    success: npt.NDArray[np.bool_]
+    threshold: npt.NDArray[np.float64]
+
+@type_check_only
+class ObstacleQuantities(TypedDict):
+    n_c: float
+    n_b: float
+    n_c_frac: float
+    n_b_frac: float
+    mean_s: float
+    success_rate: float
+
+# "lambda" is a keyword: functional form (listed in stubtest-allowlist.txt).
+ObstacleRunRecord = TypedDict(
+    "ObstacleRunRecord",
+    {
+        "n_c": float,
+        "n_b": float,
+        "n_c_frac": float,
+        "n_b_frac": float,
+        "mean_s": float,
+        "success_rate": float,
+        "ci95": ObstacleQuantities,
+        "n": int,
+        "lambda": float,
+        "threshold": float,
+        "threshold_frac": float,
+        "beta": float,
+        "tasks": int,
+        "runs": int,
+        "seed": int,
+        "wall_seconds": float,
+    },
+)
+ObstacleSweepRecord = TypedDict(
+    "ObstacleSweepRecord",
+    {
+        "n": npt.NDArray[np.uint64],
+        "lambda": npt.NDArray[np.float64],
+        "threshold": npt.NDArray[np.float64],
+        "threshold_frac": npt.NDArray[np.float64],
+        "n_c": npt.NDArray[np.float64],
+        "n_c_ci95": npt.NDArray[np.float64],
+        "n_b": npt.NDArray[np.float64],
+        "n_b_ci95": npt.NDArray[np.float64],
+        "n_c_frac": npt.NDArray[np.float64],
+        "n_c_frac_ci95": npt.NDArray[np.float64],
+        "n_b_frac": npt.NDArray[np.float64],
+        "n_b_frac_ci95": npt.NDArray[np.float64],
+        "mean_s": npt.NDArray[np.float64],
+        "mean_s_ci95": npt.NDArray[np.float64],
+        "success_rate": npt.NDArray[np.float64],
+        "success_rate_ci95": npt.NDArray[np.float64],
+        "tasks": int,
+        "runs": int,
+        "seed": int,
+        "beta": float,
+        "total_tasks": int,
+        "wall_seconds": float,
+        "threads": int,
+    },
+)
+
+@type_check_only
+class ObstacleFit(TypedDict):
+    label: str
+    beta: float
+    T: float
+    sse: float
+    r2: float
+    rmse: float
+
+@type_check_only
+class FixedTaskCase(TypedDict):
+    figure: str
+    n: int
+    lam: float
+    threshold: float
+    tasks: int
+
+@type_check_only
+class ChangedTaskCase(TypedDict):
+    figure: str
+    n: int
+    lam: float
+    segments: List[Tuple[int, float]]
+    tasks: int
+
+def obstacle_success_probability(n_c: float, threshold: float, beta: float = ...) -> float: ...
 def obstacle_evolve(
     n: int,
     lam: float,
     schedule: List[Tuple[int, float]],
     tasks: int,
-    options: Optional[Dict[str, Any]] = None,
-) -> Dict[str, Any]: ...
+    *,
+    seed: int = 0,
+    run: int = 0,
+    beta: float = ...,
+    initial: Optional[List[float]] = None,
+    literal: bool = False,
+) -> ObstacleTrace: ...
 def obstacle_run(
     n: int,
     lam: float,
     schedule: List[Tuple[int, float]],
     tasks: int,
     runs: int,
-    options: Optional[Dict[str, Any]] = None,
-) -> Dict[str, Any]: ...
+    *,
+    seed: int = 0,
+    beta: float = ...,
+    initial: Optional[List[float]] = None,
+    threads: Optional[int] = None,
+) -> ObstacleRunRecord: ...
 def obstacle_sweep(
     ns: List[int],
     lambdas: List[float],
     threshold_fracs: List[float],
     tasks: int,
     runs: int,
-    options: Optional[Dict[str, Any]] = None,
-) -> Dict[str, Any]: ...
+    *,
+    seed: int = 0,
+    beta: float = ...,
+    threads: Optional[int] = None,
+) -> ObstacleSweepRecord: ...
 def obstacle_fit(
-    n_c: List[float], rates: List[float], beta: float = 10.0, label: str = ...
-) -> Dict[str, Any]: ...
+    n_c: List[float], rates: List[float], beta: float = ..., label: str = ...
+) -> ObstacleFit: ...
 def obstacle_table_6_1() -> List[Tuple[str, List[float], List[float]]]: ...
 def obstacle_parse_table(text: str) -> List[Tuple[str, List[float], List[float]]]: ...
 def obstacle_min_acceptable_beta(
@@ -294,6 +573,9 @@ def obstacle_min_acceptable_beta(
     lo: float = 1.0,
     hi: float = 50.0,
 ) -> Optional[float]: ...
+def obstacle_changed_schedule(n: int = 10) -> List[Tuple[int, float]]: ...
+def obstacle_fixed_tasks() -> List[FixedTaskCase]: ...
+def obstacle_changed_tasks() -> List[ChangedTaskCase]: ...
 
 # ---- end games6 ----
 
@@ -301,13 +583,106 @@ def obstacle_min_acceptable_beta(
 # The robots of link_simulate and LinkHost.virtual_robot run shoal-fish.
 # Packet dicts: {"seq", "src", "dst", "flags", "epoch", "message": {"type", ...}};
 # link_encode takes the header fields as optional (epoch 0 by default),
-# link_decode and LinkDecoder.feed always return all of them.
-def link_encode(packet: Any) -> bytes: ...
-def link_decode(data: bytes) -> Any: ...
-def link_message_specs() -> Any: ...
+# link_decode and LinkDecoder.feed always return all of them. The message's
+# fields depend on its type (docs/link-protocol.md).
+LINK_MESSAGE_TYPES: List[str]
+
+@type_check_only
+class LinkPacket(TypedDict):
+    seq: int
+    src: int
+    dst: int
+    flags: int
+    epoch: int
+    message: JsonObject
+
+@type_check_only
+class LinkPacketIn(TypedDict, total=False):
+    seq: int
+    src: int
+    dst: int
+    flags: int
+    epoch: int
+    message: JsonObject
+
+@type_check_only
+class LinkDecoderStats(TypedDict):
+    bytes: int
+    frames: int
+    errors: int
+    cobs: int
+    too_long: int
+    too_short: int
+    bad_version: int
+    unknown_message: int
+    bad_length: int
+    crc: int
+    bad_payload: int
+
+@type_check_only
+class LinkMessageSpec(TypedDict):
+    id: int
+    name: str
+    payload_len: int
+    wire_len: int
+    crc_extra: int
+    definition: str
+    command: bool
+
+@type_check_only
+class LinkBudget(TypedDict):
+    bytes_per_s: float
+    phase_frame_bytes: int
+    heartbeat_frame_bytes: int
+    heartbeat_bytes_per_s: float
+    phase_bytes_per_s: float
+    max_phase_hz: float
+    max_phase_hz_no_heartbeat: float
+
+@type_check_only
+class LinkRobotStatus(TypedDict):
+    t_ms: int
+    mode: str
+    cmd_nu: float
+    cmd_x: float
+    nu: float
+    theta: List[float]
+    r: List[float]
+    host_link_up: bool
+    host_last_heard_ms: Optional[int]
+    commands: int
+    decoder: LinkDecoderStats
+    transitions: List[Tuple[int, str]]
+
+@type_check_only
+class LinkRadioStats(TypedDict):
+    writes: int
+    bytes_sent: int
+    bytes_delivered: int
+    lost: int
+    bits_flipped: int
+
+@type_check_only
+class LinkSimulation(TypedDict):
+    acked: int
+    failed: int
+    tries: int
+    feedback: int
+    phases: int
+    gaps: List[int]
+    host_decoder: LinkDecoderStats
+    radio: LinkRadioStats
+    robots: List[LinkRobotStatus]
+    events: List[JsonObject]
+    samples: List[Tuple[float, int, float, float]]
+
+def link_from_hex(text: str) -> bytes: ...
+def link_encode(packet: Union[LinkPacket, LinkPacketIn]) -> bytes: ...
+def link_decode(data: bytes) -> LinkPacket: ...
+def link_message_specs() -> List[LinkMessageSpec]: ...
 def link_budget(
     baud: int, fish: int, utilization: float = 1.0, heartbeat_hz: float = 1.0
-) -> Any: ...
+) -> LinkBudget: ...
 def link_simulate(
     fish: int,
     duration: float,
@@ -321,13 +696,13 @@ def link_simulate(
     feedback_hz: float = 10.0,
     phase_hz: float = 4.0,
     mcap_path: Optional[str] = None,
-) -> Any: ...
+) -> LinkSimulation: ...
 
 @final
 class LinkDecoder:
     def __new__(cls) -> LinkDecoder: ...
-    def feed(self, data: bytes) -> List[Any]: ...
-    def stats(self) -> Any: ...
+    def feed(self, data: bytes) -> List[LinkPacket]: ...
+    def stats(self) -> LinkDecoderStats: ...
     def reset(self) -> None: ...
 
 @final
@@ -360,33 +735,121 @@ class LinkHost:
         self, robot: int, nu: float, r: List[float], bias: List[float], x: List[float]
     ) -> None: ...
     def stop(self, robot: int) -> None: ...
-    def command(self, robot: int, message: Any) -> None: ...
+    def command(self, robot: int, message: JsonObject) -> None: ...
     def timesync(self, robot: int, timeout: float = 5.0) -> Tuple[float, float]: ...
     def pump(self, timeout: float = 0.05) -> None: ...
-    def recv(self, timeout: float = 1.0) -> Optional[Any]: ...
-    def events(self) -> List[Any]: ...
+    def recv(self, timeout: float = 1.0) -> Optional[LinkPacket]: ...
+    def events(self) -> List[JsonObject]: ...
     def link_up(self, robot: int) -> bool: ...
-    def decoder_stats(self) -> Any: ...
+    def decoder_stats(self) -> LinkDecoderStats: ...
     def close(self) -> None: ...
     def is_open(self) -> bool: ...
-    def robot_status(self) -> Optional[Any]: ...
-    def stop_robot(self) -> Optional[Any]: ...
+    def robot_status(self) -> Optional[LinkRobotStatus]: ...
+    def stop_robot(self) -> Optional[LinkRobotStatus]: ...
 
 # ---- end link ----
 
 # ---- sim (shoal-sim2d) ----
+@type_check_only
+class SimRunRecord(TypedDict):
+    summary: JsonObject
+    t: npt.NDArray[np.float64]
+    pose: npt.NDArray[np.float64]
+    com: npt.NDArray[np.float64]
+    joints: npt.NDArray[np.float64]
+    targets: npt.NDArray[np.float64]
+    phases: npt.NDArray[np.float64]
+    command: npt.NDArray[np.float64]
+    obstacle: npt.NDArray[np.float64]
+    camera: npt.NDArray[np.float64]
+    tasks: npt.NDArray[np.float64]
+    events: List[Tuple[float, str, int, str]]
+    pairs: npt.NDArray[np.int64]
+    antiphase_error: npt.NDArray[np.float64]
+    phase_differences: npt.NDArray[np.float64]
+
 def sim_run(
     toml: str, file: str = "<string>", mcap: Optional[str] = None, png: Optional[str] = None
-) -> Dict[str, Any]: ...
+) -> SimRunRecord: ...
 def sim_measure(
     freq: float, offset: float, duration: float = 12.0, settle: float = 6.0, dt: float = 0.001
-) -> Tuple[float, float, float, Any]: ...
+) -> Tuple[float, float, float, npt.NDArray[np.float64]]: ...
 def sim_default_scenario() -> str: ...
 def sim_formation_scenario() -> str: ...
+def sim_single_scenario(
+    kind: str,
+    freq: float,
+    offset: float,
+    duration: float,
+    *,
+    seed: Optional[int] = None,
+    dt: Optional[float] = None,
+) -> str: ...
+def sim_obstacle_scenario(
+    *,
+    fish: Optional[int] = None,
+    number: Optional[int] = None,
+    tasks: Optional[int] = None,
+    seed: Optional[int] = None,
+    fixed_pushers: Optional[int] = None,
+    dt: Optional[float] = None,
+) -> str: ...
+def sim_formation_scenario_toml(
+    *,
+    diamond: Optional[List[int]] = None,
+    gamma: Optional[float] = None,
+    duration: Optional[float] = None,
+    freq: Optional[float] = None,
+    bits: Optional[int] = None,
+    delay: Optional[float] = None,
+    rate: Optional[float] = None,
+    coupling: Optional[bool] = None,
+    coupling_start: Optional[float] = None,
+    loss: Optional[float] = None,
+    estimator: Optional[str] = None,
+    initial_phases: Optional[List[float]] = None,
+    tank_length: Optional[float] = None,
+    seed: Optional[int] = None,
+    dt: Optional[float] = None,
+    log_period: Optional[float] = None,
+) -> str: ...
+def sim_normalize_scenario(toml: str, file: str = "<string>") -> str: ...
 
 # ---- end sim ----
 
 # ---- fish (the on-board program, ch. 2-4) ----
+@type_check_only
+class FishLinkCounters(TypedDict):
+    host_frames: int
+    duplicates: int
+    gaps: int
+    late: int
+    host_restarts: int
+    stale_commands: int
+    commands: int
+    ignored: int
+    phases: int
+    link_losses: int
+    tx_packets: int
+    tx_dropped: int
+    decode_errors: int
+
+@type_check_only
+class FishStatus(TypedDict):
+    t_us: int
+    mode: str
+    cmd_nu: float
+    cmd_x: float
+    nu: float
+    phase: float
+    theta: List[float]
+    r: List[float]
+    host_link_up: bool
+    coupling: float
+    neighbours_heard: int
+    overruns: int
+    link: FishLinkCounters
+
 @final
 class FishController:
     def __new__(
@@ -414,11 +877,45 @@ class FishController:
     def shift_phases(self, delta: float) -> None: ...
     def set_battery(self, volts: float) -> None: ...
     def reset(self, epoch: int) -> None: ...
-    def status(self) -> Dict[str, Any]: ...
+    def status(self) -> FishStatus: ...
 
 # ---- control (the host's controllers, sections 2.2, 3.3, 4.3, 6.3) ----
 import os
 from typing import Sequence, Union
+
+@type_check_only
+class ControlPose(TypedDict):
+    x: float
+    y: float
+    heading: float
+
+@type_check_only
+class ControlObservation(TypedDict):
+    id: int
+    x: float
+    y: float
+    heading: float
+    speed: NotRequired[float]
+
+@type_check_only
+class ControlFrame(TypedDict):
+    t_us: int
+    fish: List[ControlObservation]
+    obstacle: NotRequired[Optional[ControlPose]]
+
+@type_check_only
+class ControlCommand(TypedDict):
+    fish: int
+    type: str
+    nu: NotRequired[float]
+    x: NotRequired[float]
+
+@type_check_only
+class ControlEvent(TypedDict):
+    t_us: int
+    kind: str
+    fish: Optional[int]
+    text: str
 
 @final
 class ControlScenario:
@@ -439,11 +936,11 @@ class ControlScenario:
 class ControlController:
     @property
     def name(self) -> str: ...
-    def step(self, frame: Dict[str, Any]) -> List[Dict[str, Any]]: ...
+    def step(self, frame: ControlFrame) -> List[ControlCommand]: ...
     @property
     def done(self) -> bool: ...
-    def take_events(self) -> List[Dict[str, Any]]: ...
-    def summary(self) -> Any: ...
+    def take_events(self) -> List[ControlEvent]: ...
+    def summary(self) -> Json: ...
     def next_task(self) -> bool: ...
 
 def control_run(
@@ -470,9 +967,9 @@ class ControlSetup:
 
 def control_run_python(
     setup: ControlSetup,
-    step: Callable[..., Any],
-    events: Optional[Callable[[], Any]],
-    summary: Optional[Callable[[], Any]],
+    step: Callable[..., object],
+    events: Optional[Callable[[], object]],
+    summary: Optional[Callable[[], object]],
     poses: str,
     radio: Optional[str] = None,
     log: Optional[Union[str, os.PathLike[str]]] = None,

@@ -20,13 +20,16 @@ varphi_1N]``, the desired ``phi_j - phi_1``.
 from __future__ import annotations
 
 import os
-from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Callable, List, Optional, Sequence, Tuple, Union, cast
 
 import numpy as np
 import numpy.typing as npt
 
 from . import _shoal
 from .errors import ParameterError
+
+if TYPE_CHECKING:
+    from ._shoal import ApsoResult, ClampedValues, CpgCommand, CpgState, ScheduleEntry, TimedCommand
 
 FloatArray = npt.NDArray[np.float64]
 PathLike = Union[str, "os.PathLike[str]"]
@@ -45,15 +48,21 @@ __all__ = [
 ]
 
 
-def _opts(**kw: Any) -> Dict[str, Any]:
-    return {k: v for k, v in kw.items() if v is not None}
-
-
 class _Cpg:
     """Common wrapper of the native ``CpgModel`` (both models)."""
 
     def __init__(self, native: _shoal.CpgModel) -> None:
         self._native = native
+
+    @property
+    def model(self) -> str:
+        """``"linear"`` or ``"ijspeert"``."""
+        return self._native.model
+
+    @property
+    def method(self) -> str:
+        """The integration method, ``"exact"`` or ``"rk4"``."""
+        return self._native.method
 
     @property
     def joints(self) -> int:
@@ -77,7 +86,7 @@ class _Cpg:
             freq, list(amplitudes), list(biases), None if offsets is None else list(offsets)
         )
 
-    def command(self) -> Dict[str, Any]:
+    def command(self) -> CpgCommand:
         """The current inputs (freq, amplitudes, biases, offsets)."""
         return self._native.command()
 
@@ -134,7 +143,7 @@ class _Cpg:
         """Offsets x_i (rad)."""
         return self._native.offsets
 
-    def get_state(self) -> Dict[str, FloatArray]:
+    def get_state(self) -> CpgState:
         """The state: arrays r, dr, x, dx, phi, dphi."""
         return self._native.get_state()
 
@@ -178,14 +187,19 @@ class LinearCpg(_Cpg):
                 list(amplitudes),
                 list(biases),
                 None if offsets is None else list(offsets),
-                _opts(method=method, alpha=alpha, beta=beta, mu=mu),
+                method=method,
+                alpha=alpha,
+                beta=beta,
+                mu=mu,
             )
         )
 
 
 class IjspeertCpg(_Cpg):
     """Ijspeert's CPG (eqs. 3.16-3.19) with omega_i = 2 pi freq, RK4, from the
-    zero state; defaults a_r = a_x = 20 rad/s, w_ij = coupling = 5/s."""
+    zero state; defaults a_r = a_x = 20 rad/s, w_ij = coupling = 5/s.
+    ``method`` may only be ``"rk4"`` (the model has no exact step: ``"exact"``
+    raises :class:`shoal.errors.ParameterError`, as ``shoal cpg`` does)."""
 
     def __init__(
         self,
@@ -194,6 +208,7 @@ class IjspeertCpg(_Cpg):
         biases: Sequence[float],
         offsets: Optional[Sequence[float]] = None,
         *,
+        method: Optional[str] = None,
         a_r: Optional[float] = None,
         a_x: Optional[float] = None,
         coupling: Optional[float] = None,
@@ -205,12 +220,14 @@ class IjspeertCpg(_Cpg):
                 list(amplitudes),
                 list(biases),
                 None if offsets is None else list(offsets),
-                _opts(a_r=a_r, a_x=a_x, coupling=coupling),
+                method=method,
+                a_r=a_r,
+                a_x=a_x,
+                coupling=coupling,
             )
         )
 
 
-ScheduleEntry = Mapping[str, Any]
 
 
 def simulate(
@@ -225,7 +242,7 @@ def simulate(
     direction: Optional[float] = None,
     clamp: bool = False,
     schedule: Union[None, PathLike, Sequence[ScheduleEntry]] = None,
-    method: str = "exact",
+    method: Optional[str] = None,
     speed_table: Optional[PathLike] = None,
     alpha: Optional[float] = None,
     beta: Optional[float] = None,
@@ -234,7 +251,11 @@ def simulate(
     a_x: Optional[float] = None,
     coupling: Optional[float] = None,
 ) -> Tuple[FloatArray, FloatArray]:
-    """Run ``model`` ("linear" or "ijspeert") from the zero state.
+    """Run ``model`` ("linear" or "ijspeert", or ``"model:method"``) from the zero state.
+
+    ``model`` and ``method`` are parsed by shoal-cpg's ``ModelSpec`` (as
+    ``shoal cpg``): the linear CPG steps ``"exact"`` (default) or ``"rk4"``,
+    Ijspeert's only ``"rk4"`` (``method="exact"`` raises ParameterError).
 
     Returns ``(t, theta)``: ``t`` of shape (steps + 1,) with t_k = k dt and
     ``theta`` of shape (steps + 1, N); identical to ``shoal cpg`` with the same
@@ -262,22 +283,27 @@ def simulate(
             raise ParameterError(
                 f"{', '.join(given)} cannot be combined with schedule (the schedule's entries set the commands)"
             )
+    items: List[Union[ScheduleEntry, TimedCommand]]
     if schedule is None:
-        entry: Dict[str, Any] = _opts(
-            t=0.0,
-            freq=1.0 if freq is None else freq,
-            amplitudes=None if amplitudes is None else list(amplitudes),
-            biases=None if biases is None else list(biases),
-            offsets=None if offsets is None else list(offsets),
-            direction=direction,
-        )
-        entry["clamp"] = clamp
-        items: List[Dict[str, Any]] = [entry]
+        entry: ScheduleEntry = {"t": 0.0, "freq": 1.0 if freq is None else freq, "clamp": clamp}
+        if amplitudes is not None:
+            entry["amplitudes"] = list(amplitudes)
+        if biases is not None:
+            entry["biases"] = list(biases)
+        if offsets is not None:
+            entry["offsets"] = list(offsets)
+        if direction is not None:
+            entry["direction"] = direction
+        items = [entry]
     elif isinstance(schedule, (str, os.PathLike)):
-        items = load_schedule(schedule, speed_table=speed_table)
+        items = list(load_schedule(schedule, speed_table=speed_table))
     else:
-        items = [dict(e) for e in schedule]
-    options = _opts(
+        items = [cast("ScheduleEntry", dict(e)) for e in schedule]
+    return _shoal.cpg_simulate(
+        model,
+        items,
+        duration,
+        dt,
         method=method,
         alpha=alpha,
         beta=beta,
@@ -287,12 +313,9 @@ def simulate(
         coupling=coupling,
         speed_table=None if speed_table is None else os.fspath(speed_table),
     )
-    if model.lower() == "ijspeert" and method == "exact":
-        options.pop("method")
-    return _shoal.cpg_simulate(model, items, duration, dt, options)
 
 
-def load_schedule(path: PathLike, speed_table: Optional[PathLike] = None) -> List[Dict[str, Any]]:
+def load_schedule(path: PathLike, speed_table: Optional[PathLike] = None) -> List[TimedCommand]:
     """Load a TOML schedule file (resolved through the transition layer) as a
     list of dicts t, freq, amplitudes, biases, offsets."""
     return _shoal.cpg_load_schedule(
@@ -305,14 +328,13 @@ def fig35_commands() -> List[Tuple[float, float, float, str]]:
     return _shoal.cpg_fig35_commands()
 
 
-def fig35_schedule(layer: Optional["TransitionLayer"] = None) -> List[Dict[str, Any]]:
+def fig35_schedule(layer: Optional["TransitionLayer"] = None) -> List[TimedCommand]:
     """The Fig. 3.5 sequence as a schedule (through ``layer``, default table)."""
     layer = layer or TransitionLayer()
-    out = []
+    out: List[TimedCommand] = []
     for t, nu, x, _ in fig35_commands():
         c = layer.command(nu, x)
-        c["t"] = t
-        out.append(c)
+        out.append({"t": t, **c})
     return out
 
 
@@ -337,7 +359,7 @@ class TransitionLayer:
         obj._native = _shoal.CpgTransitionLayer.from_toml(text)
         return obj
 
-    def command(self, freq: float, direction: float = 0.0) -> Dict[str, Any]:
+    def command(self, freq: float, direction: float = 0.0) -> CpgCommand:
         """CPG inputs (freq, amplitudes, biases, offsets) for speed command
         ``freq`` (Hz) and direction ``X`` (rad, > 0 turns right); out-of-range
         values raise :class:`shoal.errors.ParameterError`."""
@@ -345,7 +367,7 @@ class TransitionLayer:
 
     def command_clamped(
         self, freq: float, direction: float = 0.0
-    ) -> Tuple[Dict[str, Any], Dict[str, float]]:
+    ) -> Tuple[CpgCommand, ClampedValues]:
         """Like :meth:`command` but clamps into range; the second dict holds the
         requested values that were clamped (empty if none)."""
         return self._native.command_clamped(freq, direction)
@@ -377,17 +399,21 @@ def apso(
     fitness: Callable[[FloatArray], float],
     bounds: Sequence[Tuple[float, float]],
     *,
-    particles: int = 10,
-    iterations: int = 12,
-    c1: float = 1.8,
-    c2: float = 2.0,
-    w0: float = 0.9,
-    repeats: int = 5,
-    velocity_limit: float = 1.0,
-    maximize: bool = True,
-    seed: int = 0,
-) -> Dict[str, Any]:
+    particles: Optional[int] = None,
+    iterations: Optional[int] = None,
+    c1: Optional[float] = None,
+    c2: Optional[float] = None,
+    w0: Optional[float] = None,
+    repeats: Optional[int] = None,
+    velocity_limit: Optional[float] = None,
+    maximize: Optional[bool] = None,
+    seed: Optional[int] = None,
+) -> ApsoResult:
     """Adaptive PSO (section 3.2, eqs. 3.14-3.15) with the thesis's defaults.
+
+    Settings left at None keep shoal-cpg's (``Apso::new``): 10 particles,
+    12 iterations, c1 = 1.8, c2 = 2.0, w0 = 0.9, 5 repeats, velocity limit
+    1.0, maximizing, seed 0.
 
     ``fitness(position)`` is called ``repeats`` times per particle and
     iteration and averaged; exceptions it raises propagate. Returns a dict
@@ -397,17 +423,15 @@ def apso(
     return _shoal.apso_optimize(
         fitness,
         [(float(lo), float(hi)) for lo, hi in bounds],
-        dict(
-            particles=particles,
-            iterations=iterations,
-            c1=c1,
-            c2=c2,
-            w0=w0,
-            repeats=repeats,
-            velocity_limit=velocity_limit,
-            maximize=maximize,
-            seed=seed,
-        ),
+        particles=particles,
+        iterations=iterations,
+        c1=c1,
+        c2=c2,
+        w0=w0,
+        repeats=repeats,
+        velocity_limit=velocity_limit,
+        maximize=maximize,
+        seed=seed,
     )
 
 

@@ -14,12 +14,15 @@ array positions (phases, adjacency rows) are 0-based.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
 from . import _shoal
 from .errors import ParameterError
+
+if TYPE_CHECKING:
+    from ._shoal import ChannelResult, MonteCarloResult
 
 FormationLayout = _shoal.FormationLayout
 PhaseGraph = _shoal.PhaseGraph
@@ -189,7 +192,7 @@ def monte_carlo(
     tol: float = 1e-6,
     omega: float = 0.0,
     gamma: float = 1.0,
-) -> Dict[str, Any]:
+) -> MonteCarloResult:
     """Fraction of random initial phases that reach antiphase (Theorem 4.2.5)."""
     return _shoal.formation_monte_carlo(_graph(target), int(runs), int(seed), float(t_end), float(dt), float(tol), omega, gamma)
 
@@ -207,7 +210,7 @@ def channel(
     bits: Optional[int] = None,
     receiver: str = "from-sample",
     steady_fraction: float = 0.2,
-) -> Dict[str, Any]:
+) -> ChannelResult:
     """Coupling through a radio channel: broadcast every ``sample_period`` s,
     quantized to ``bits`` bits of a turn, delivered after ``delay`` s; the
     receiver holds ("hold") or extrapolates at omega from the sample time

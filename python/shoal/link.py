@@ -28,24 +28,28 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, cast, Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
 from . import _shoal
 from .errors import ParameterError
 
+if TYPE_CHECKING:
+    from ._shoal import (
+        JsonObject,
+        LinkBudget,
+        LinkDecoderStats,
+        LinkMessageSpec,
+        LinkPacket,
+        LinkPacketIn,
+        LinkRobotStatus,
+        LinkSimulation,
+    )
+
 Decoder = _shoal.LinkDecoder
 """Streaming decoder: ``Decoder().feed(data) -> list of packet dicts``, ``.stats()``."""
 
-MESSAGE_TYPES = (
-    "heartbeat",
-    "ack",
-    "timesync",
-    "set_gait",
-    "set_cpg",
-    "phase",
-    "feedback",
-    "stop",
-)
+#: The message types' names, indexed by message id (shoal-link's ``json::TYPE_NAMES``).
+MESSAGE_TYPES: Tuple[str, ...] = tuple(_shoal.LINK_MESSAGE_TYPES)
 
 
 def encode(
@@ -100,19 +104,12 @@ def encode(
             for v in values:
                 if isinstance(v, float) and not math.isfinite(v):
                     raise ParameterError(f"field {key!r} = {v} is not finite")
-    return bytes(_shoal.link_encode(packet))
+    return bytes(_shoal.link_encode(cast("LinkPacketIn", packet)))
 
 
 def _bytes(data: Union[bytes, bytearray, memoryview, str]) -> bytes:
     if isinstance(data, str):
-        text = data.strip().lower()
-        if text.startswith("0x"):
-            text = text[2:]
-        cleaned = "".join(c for c in text if c not in " \t\n:-")
-        try:
-            return bytes.fromhex(cleaned)
-        except ValueError as e:
-            raise ParameterError(f"invalid hex string: {e}") from None
+        return _shoal.link_from_hex(data)
     if isinstance(data, (bytes, bytearray, memoryview)):
         return bytes(data)
     if isinstance(data, (list, tuple)):
@@ -133,7 +130,7 @@ def _int(name: str, v: Any, lo: int, hi: int) -> int:
     return v
 
 
-def decode(data: Union[bytes, bytearray, memoryview, str]) -> Dict[str, Any]:
+def decode(data: Union[bytes, bytearray, memoryview, str]) -> LinkPacket:
     """Decode exactly one frame (bytes or a hex string) into a packet dict
     (``seq``, ``src``, ``dst``, ``flags``, ``epoch``, ``message``).
 
@@ -141,25 +138,23 @@ def decode(data: Union[bytes, bytearray, memoryview, str]) -> Dict[str, Any]:
     version 1, which has no epoch byte) raises
     :class:`~shoal.errors.DecodeError` with the reason.
     """
-    return dict(_shoal.link_decode(_bytes(data)))
+    return _shoal.link_decode(_bytes(data))
 
 
-def message_specs() -> List[Dict[str, Any]]:
+def message_specs() -> List[LinkMessageSpec]:
     """The message table: id, name, payload and wire length, CRC_EXTRA."""
     return list(_shoal.link_message_specs())
 
 
 def budget(
     baud: int, fish: int, utilization: float = 1.0, heartbeat_hz: float = 1.0
-) -> Dict[str, Any]:
+) -> LinkBudget:
     """Phase-broadcast budget of a shared 8N1 channel (``max_phase_hz`` per fish)."""
-    return dict(
-        _shoal.link_budget(
-            _int("baud", baud, 1, 2**32 - 1),
-            _int("fish", fish, 1, 254),
-            utilization,
-            heartbeat_hz,
-        )
+    return _shoal.link_budget(
+        _int("baud", baud, 1, 2**32 - 1),
+        _int("fish", fish, 1, 254),
+        utilization,
+        heartbeat_hz,
     )
 
 
@@ -177,7 +172,7 @@ def simulate(
     feedback_hz: float = 10.0,
     phase_hz: float = 4.0,
     mcap_path: Optional[str] = None,
-) -> Dict[str, Any]:
+) -> LinkSimulation:
     """Run a host and ``fish`` robots (shoal-fish's on-board program, 50 Hz
     control) on the simulated radio, in simulated time.
 
@@ -190,21 +185,19 @@ def simulate(
         steps = [(float(t), float(nu), float(x)) for t, nu, x in schedule]
     except (TypeError, ValueError) as e:
         raise ParameterError(f"schedule must be (t_s, nu, x) triples: {e}") from None
-    return dict(
-        _shoal.link_simulate(
-            _int("fish", fish, 1, 254),
-            duration,
-            _int("seed", seed, 0, 2**64 - 1),
-            steps,
-            _int("baud", baud, 1, 2**32 - 1),
-            loss,
-            ber,
-            latency_ms,
-            host_silent_after,
-            feedback_hz,
-            phase_hz,
-            mcap_path,
-        )
+    return _shoal.link_simulate(
+        _int("fish", fish, 1, 254),
+        duration,
+        _int("seed", seed, 0, 2**64 - 1),
+        steps,
+        _int("baud", baud, 1, 2**32 - 1),
+        loss,
+        ber,
+        latency_ms,
+        host_silent_after,
+        feedback_hz,
+        phase_hz,
+        mcap_path,
     )
 
 
@@ -267,14 +260,14 @@ class RobotLink:
         """Send heartbeats and retries, read for at most ``timeout`` s."""
         self._host.pump(timeout)
 
-    def recv(self, timeout: float = 1.0) -> Optional[Dict[str, Any]]:
+    def recv(self, timeout: float = 1.0) -> Optional[LinkPacket]:
         """The next packet (any type) or None."""
         p = self._host.recv(timeout)
-        return None if p is None else dict(p)
+        return p
 
     def telemetry(
         self, duration: Optional[float] = None, timeout: float = 5.0
-    ) -> Iterator[Dict[str, Any]]:
+    ) -> Iterator[JsonObject]:
         """Iterate FEEDBACK messages of this robot (message dicts with ``t_ms``,
         ``phase``, ``nu``, ``x``, ``theta``, ``mode``), for ``duration`` seconds
         (forever if None); stops if nothing arrives for ``timeout`` seconds."""
@@ -291,7 +284,7 @@ class RobotLink:
                 last = now
                 yield dict(p["message"])
 
-    def events(self) -> List[Dict[str, Any]]:
+    def events(self) -> List[JsonObject]:
         """Session events so far (link up/lost, acks, time sync, and
         ``{"event": "peer_restarted", "peer", "epoch"}`` when a robot rebooted)."""
         return list(self._host.events())
@@ -301,23 +294,23 @@ class RobotLink:
         """Whether the robot is heard."""
         return bool(self._host.link_up(self.robot))
 
-    def decoder_stats(self) -> Dict[str, Any]:
+    def decoder_stats(self) -> LinkDecoderStats:
         """The host decoder's counters."""
-        return dict(self._host.decoder_stats())
+        return self._host.decoder_stats()
 
-    def robot_status(self) -> Optional[Dict[str, Any]]:
+    def robot_status(self) -> Optional[LinkRobotStatus]:
         """A virtual robot's status (mode, measured nu, theta ...), else None."""
         s = self._host.robot_status()
-        return None if s is None else dict(s)
+        return s
 
     def close(self) -> None:
         """Close the port (as if the host died); a virtual robot keeps running."""
         self._host.close()
 
-    def stop_robot(self) -> Optional[Dict[str, Any]]:
+    def stop_robot(self) -> Optional[LinkRobotStatus]:
         """Stop a virtual robot's thread; returns its final status."""
         s = self._host.stop_robot()
-        return None if s is None else dict(s)
+        return s
 
     def __enter__(self) -> "RobotLink":
         return self

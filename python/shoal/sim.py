@@ -10,14 +10,16 @@ trajectories, camera observations, obstacle tasks and events as numpy arrays.
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from . import _shoal
+
+if TYPE_CHECKING:
+    from ._shoal import JsonObject
 
 __all__ = [
     "SimResult",
@@ -26,6 +28,7 @@ __all__ = [
     "formation_scenario",
     "load",
     "measure",
+    "normalize",
     "obstacle",
     "run",
     "swim",
@@ -55,7 +58,7 @@ class SimResult:
     ``phases[:, :, 0]``. Empty for the other kinds.
     """
 
-    summary: Dict[str, Any]
+    summary: "JsonObject"
     t: np.ndarray
     pose: np.ndarray
     com: np.ndarray
@@ -72,65 +75,67 @@ class SimResult:
     phase_differences: np.ndarray
 
 
-def _commands(cmds: List[Tuple[float, float, float]]) -> str:
-    return "".join(
-        f"\n[[command]]\nt = {float(t)!r}\nfreq = {float(f)!r}\noffset = {float(x)!r}\n"
-        for t, f, x in cmds
-    )
-
-
 def swim(freq: float = 2.5, offset: float = 0.0, duration: float = 20.0,
-         seed: int = 1, dt: float = 0.001) -> str:
-    """A one-fish swimming scenario in open water (Fig. 3.2b), as TOML."""
-    return (f'kind = "swim"\nseed = {int(seed)}\ndt = {float(dt)!r}\n'
-            f"duration = {float(duration)!r}\n" + _commands([(0.0, freq, offset)]))
+         seed: Optional[int] = None, dt: Optional[float] = None) -> str:
+    """A one-fish swimming scenario in open water (Fig. 3.2b), as TOML.
+
+    Built by the simulator (``Scenario::single``); ``seed`` and ``dt``
+    default to its values (1 and 1 ms)."""
+    return _shoal.sim_single_scenario("swim", freq, offset, duration, seed=seed, dt=dt)
 
 
 def turn(freq: float = 1.0, offset: float = 1.0, duration: float = 30.0,
-         seed: int = 1, dt: float = 0.001) -> str:
-    """A one-fish turning scenario in open water (Fig. 3.7), as TOML."""
-    return (f'kind = "turn"\nseed = {int(seed)}\ndt = {float(dt)!r}\n'
-            f"duration = {float(duration)!r}\n" + _commands([(0.0, freq, offset)]))
+         seed: Optional[int] = None, dt: Optional[float] = None) -> str:
+    """A one-fish turning scenario in open water (Fig. 3.7), as TOML (see :func:`swim`)."""
+    return _shoal.sim_single_scenario("turn", freq, offset, duration, seed=seed, dt=dt)
 
 
-def obstacle(fish: int = 5, number: int = 1, tasks: int = 100, seed: int = 1,
+def obstacle(fish: Optional[int] = None, number: Optional[int] = None,
+             tasks: Optional[int] = None, seed: Optional[int] = None,
              fixed_pushers: Optional[int] = None, dt: float = 0.002) -> str:
-    """The obstacle experiment of section 6.3 (Table 6.3), as TOML."""
-    extra = f"fixed_pushers = {int(fixed_pushers)}\n" if fixed_pushers is not None else ""
-    return (f'kind = "obstacle"\nseed = {int(seed)}\ndt = {float(dt)!r}\nlog_period = 0.2\n'
-            "[tank]\nlength = 3.0\nwidth = 2.0\n"
-            f"[obstacle]\nnumber = {int(number)}\nfish = {int(fish)}\ntasks = {int(tasks)}\n"
-            + extra)
+    """The obstacle experiment of section 6.3 (Table 6.3), as TOML.
+
+    Built by the simulator (``Scenario::obstacle``: the 3 m x 2 m tank, 5
+    fish, obstacle 1, 100 tasks, seed 1 unless given); ``dt`` = 2 ms as
+    ``shoal sim obstacle``."""
+    return _shoal.sim_obstacle_scenario(
+        fish=fish, number=number, tasks=tasks, seed=seed, fixed_pushers=fixed_pushers, dt=dt
+    )
 
 
-def formation(diamond: Sequence[int] = (2, 3, 2), gamma: float = 1.5,
-              duration: float = 20.0, freq: float = 1.0, bits: int = 16,
-              delay: float = 0.02, rate: float = 5.0, coupling: bool = True,
-              coupling_start: float = 2.0, loss: float = 0.0,
-              estimator: str = "sample",
+def formation(diamond: Optional[Sequence[int]] = None, gamma: Optional[float] = None,
+              duration: Optional[float] = None, freq: Optional[float] = None,
+              bits: Optional[int] = None, delay: Optional[float] = None,
+              rate: Optional[float] = None, coupling: Optional[bool] = None,
+              coupling_start: Optional[float] = None, loss: Optional[float] = None,
+              estimator: Optional[str] = None,
               initial_phases: Optional[Sequence[float]] = None,
-              tank_length: float = 10.0, seed: int = 1, dt: float = 0.001,
-              log_period: float = 0.04) -> str:
+              tank_length: Optional[float] = None, seed: Optional[int] = None,
+              dt: Optional[float] = None, log_period: Optional[float] = None) -> str:
     """A diamond formation swimming forward with CPGs coupled by the
     antiphase law through the simulated radio (section 4.3), as TOML. The
     radio (115200 baud) carries the host's commands and the PHASE frames.
 
-    ``tank_length`` is the length of the 2 m wide tank (10 m: a flume; 3.0
-    is the thesis tank, where the run ends at the far wall after ~5 s).
+    Built by the simulator (``Scenario::formation``); every setting not
+    given keeps its default there: diamond 2-3-2, gamma 1.5, 20 s, 1 Hz,
+    16-bit phases, 20 ms delay, 5 Hz, coupling from 2 s, no loss, the
+    ``"sample"`` estimator, a 10 m x 2 m flume (``tank_length`` 3.0 is the
+    thesis tank, where the run ends at the far wall after ~5 s), seed 1,
+    dt 1 ms, log period 40 ms.
     """
-    extra = ""
-    if initial_phases is not None:
-        extra = "initial_phases = [" + ", ".join(repr(float(p)) for p in initial_phases) + "]\n"
-    return (f'kind = "formation"\nseed = {int(seed)}\ndt = {float(dt)!r}\n'
-            f"duration = {float(duration)!r}\nlog_period = {float(log_period)!r}\n"
-            f"[tank]\nlength = {float(tank_length)!r}\nwidth = 2.0\n"
-            "[formation]\n"
-            f"diamond = [{', '.join(str(int(c)) for c in diamond)}]\n"
-            f"gamma = {float(gamma)!r}\nfreq = {float(freq)!r}\nbits = {int(bits)}\n"
-            f"delay = {float(delay)!r}\nrate = {float(rate)!r}\n"
-            f"coupling = {'true' if coupling else 'false'}\n"
-            f"coupling_start = {float(coupling_start)!r}\nloss = {float(loss)!r}\n"
-            f'estimator = "{estimator}"\n' + extra)
+    return _shoal.sim_formation_scenario_toml(
+        diamond=None if diamond is None else [int(c) for c in diamond],
+        gamma=gamma, duration=duration, freq=freq, bits=bits, delay=delay, rate=rate,
+        coupling=coupling, coupling_start=coupling_start, loss=loss, estimator=estimator,
+        initial_phases=None if initial_phases is None else [float(p) for p in initial_phases],
+        tank_length=tank_length, seed=seed, dt=dt, log_period=log_period,
+    )
+
+
+def normalize(scenario: str) -> str:
+    """Parses and validates scenario TOML and writes it back with every
+    default spelled out (equal texts <=> equal scenarios)."""
+    return _shoal.sim_normalize_scenario(scenario)
 
 
 def formation_scenario() -> str:
@@ -161,7 +166,7 @@ def run(scenario: str, mcap: Optional[str] = None, png: Optional[str] = None) ->
         scenario = load(scenario)
     d = _shoal.sim_run(scenario, file, mcap, png)
     return SimResult(
-        summary=json.loads(d["summary_json"]),
+        summary=d["summary"],
         t=d["t"], pose=d["pose"], com=d["com"], joints=d["joints"],
         targets=d["targets"], phases=d["phases"], command=d["command"],
         obstacle=d["obstacle"], camera=d["camera"], tasks=d["tasks"],

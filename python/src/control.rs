@@ -325,9 +325,7 @@ impl ControlController {
     /// The controller's results so far (its JSON summary as Python
     /// objects).
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        let text = serde_json::to_string(&self.core.summary())
-            .map_err(|e| errors::parameter(e.to_string()))?;
-        py.import("json")?.call_method1("loads", (text,))
+        pythonize::pythonize(py, &self.core.summary()).map_err(|e| errors::parameter(e.to_string()))
     }
 
     /// Obstacle controller only: the next task may start (the fish and the

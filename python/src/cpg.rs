@@ -3,14 +3,14 @@
 //! and APSO with a Python callable as fitness.
 
 use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
-use pyo3::conversion::FromPyObjectOwned;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use shoal_cpg::apso::{Apso, ApsoError, Goal};
 use shoal_cpg::dynamic::{self, DynCommand, DynCpg, DynState, Model, Schedule, ScheduleItem};
 use shoal_cpg::{
-    CpgError, Gains, IjspeertParams, Integrator, ServoMap, SpeedTable, TransitionLayer,
+    CpgError, Gains, IjspeertParams, ModelSpec, ModelSpecError, ServoMap, SpeedTable,
+    TransitionLayer,
 };
 
 use crate::errors::{self, Kind};
@@ -29,107 +29,62 @@ fn err(e: CpgError) -> PyErr {
     }
 }
 
-/// Keyword options passed as a dict by `shoal/cpg.py`; unknown keys are errors.
-struct Opts<'py> {
-    dict: Option<Bound<'py, PyDict>>,
-    allowed: &'static [&'static str],
+/// The model's keyword settings (`CpgModel(...)`, `cpg_simulate(...)`).
+#[derive(Default)]
+struct ModelArgs {
+    method: Option<String>,
+    alpha: Option<f64>,
+    beta: Option<f64>,
+    mu: Option<f64>,
+    a_r: Option<f64>,
+    a_x: Option<f64>,
+    coupling: Option<f64>,
 }
 
-impl<'py> Opts<'py> {
-    fn new(dict: Option<Bound<'py, PyDict>>, allowed: &'static [&'static str]) -> PyResult<Self> {
-        if let Some(d) = &dict {
-            for k in d.keys() {
-                let key: String = k.extract()?;
-                if !allowed.contains(&key.as_str()) {
-                    return Err(errors::parameter(format!(
-                        "unknown option {key:?} (expected one of {allowed:?})"
-                    )));
-                }
-            }
+/// Parses `model` (and `method`) into shoal-cpg's [`ModelSpec`], the same
+/// parser as `shoal cpg`'s, so that e.g. Ijspeert with the exact method is
+/// the same error; then applies the model's constants.
+fn model_from(model: &str, a: &ModelArgs) -> PyResult<Model> {
+    let text = match &a.method {
+        Some(m) if model.contains(':') => {
+            return Err(errors::parameter(format!(
+                "give the method either in model ({model:?}) or as method={m:?}, not both"
+            )));
         }
-        Ok(Self { dict, allowed })
-    }
-
-    fn get<T: FromPyObjectOwned<'py>>(&self, key: &str) -> PyResult<Option<T>> {
-        debug_assert!(self.allowed.contains(&key));
-        match &self.dict {
-            None => Ok(None),
-            Some(d) => match d.get_item(key)? {
-                None => Ok(None),
-                Some(v) if v.is_none() => Ok(None),
-                Some(v) => v.extract::<T>().map(Some).map_err(Into::into),
-            },
-        }
-    }
-}
-
-const MODEL_OPTIONS: &[&str] = &[
-    "method",
-    "alpha",
-    "beta",
-    "mu",
-    "a_r",
-    "a_x",
-    "coupling",
-    "speed_table",
-];
-
-fn model_from(model: &str, o: &Opts<'_>) -> PyResult<Model> {
-    let method: String = o.get("method")?.unwrap_or_else(|| "exact".to_string());
-    let (alpha, beta, mu) = (
-        o.get::<f64>("alpha")?,
-        o.get::<f64>("beta")?,
-        o.get::<f64>("mu")?,
-    );
-    let (a_r, a_x, coupling) = (
-        o.get::<f64>("a_r")?,
-        o.get::<f64>("a_x")?,
-        o.get::<f64>("coupling")?,
-    );
-    match model.to_ascii_lowercase().as_str() {
-        "linear" => {
-            if a_r.is_some() || a_x.is_some() || coupling.is_some() {
+        Some(m) => format!("{model}:{m}"),
+        None => model.to_string(),
+    };
+    let spec: ModelSpec = text
+        .parse()
+        .map_err(|e: ModelSpecError| errors::parameter(format!("model {text:?}: {e}")))?;
+    match spec {
+        ModelSpec::Linear { method } => {
+            if a.a_r.is_some() || a.a_x.is_some() || a.coupling.is_some() {
                 return Err(errors::parameter(
                     "a_r, a_x and coupling apply to model=\"ijspeert\" only",
                 ));
             }
-            let integrator = match method.to_ascii_lowercase().as_str() {
-                "exact" => Integrator::Exact,
-                "rk4" => Integrator::Rk4,
-                _ => {
-                    return Err(errors::parameter(format!(
-                        "unknown method {method:?} (expected \"exact\" or \"rk4\")"
-                    )));
-                }
-            };
-            Ok(Model::Linear {
-                integrator,
-                gains: Gains { alpha, beta, mu },
-            })
+            Ok(method.model(Gains {
+                alpha: a.alpha,
+                beta: a.beta,
+                mu: a.mu,
+            }))
         }
-        "ijspeert" => {
-            if alpha.is_some() || beta.is_some() || mu.is_some() {
+        ModelSpec::Ijspeert { method } => {
+            if a.alpha.is_some() || a.beta.is_some() || a.mu.is_some() {
                 return Err(errors::parameter(
                     "alpha, beta and mu apply to model=\"linear\" only",
                 ));
             }
-            if !method.eq_ignore_ascii_case("rk4") && !method.eq_ignore_ascii_case("exact") {
-                return Err(errors::parameter(format!(
-                    "unknown method {method:?} (expected \"exact\" or \"rk4\")"
-                )));
-            }
             let d = IjspeertParams::<f64>::default();
             let p = IjspeertParams {
-                a_r: a_r.unwrap_or(d.a_r),
-                a_x: a_x.unwrap_or(d.a_x),
-                w: coupling.unwrap_or(d.w),
+                a_r: a.a_r.unwrap_or(d.a_r),
+                a_x: a.a_x.unwrap_or(d.a_x),
+                w: a.coupling.unwrap_or(d.w),
             };
             p.validate().map_err(err)?;
-            Ok(Model::Ijspeert(p))
+            Ok(method.model(p))
         }
-        _ => Err(errors::parameter(format!(
-            "unknown model {model:?} (expected \"linear\" or \"ijspeert\")"
-        ))),
     }
 }
 
@@ -187,18 +142,33 @@ type TimeSeries<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, numpy::PyArray2<f6
 /// `(t, theta)`; the numbers are those of `shoal cpg` with the same
 /// arguments (same core function).
 #[pyfunction]
-#[pyo3(signature = (model, schedule, duration, dt, options=None))]
+#[pyo3(signature = (model, schedule, duration, dt, *, method=None, alpha=None, beta=None, mu=None, a_r=None, a_x=None, coupling=None, speed_table=None))]
+#[allow(clippy::too_many_arguments)]
 fn cpg_simulate<'py>(
     py: Python<'py>,
     model: &str,
     schedule: Vec<Bound<'py, PyDict>>,
     duration: f64,
     dt: f64,
-    options: Option<Bound<'py, PyDict>>,
+    method: Option<String>,
+    alpha: Option<f64>,
+    beta: Option<f64>,
+    mu: Option<f64>,
+    a_r: Option<f64>,
+    a_x: Option<f64>,
+    coupling: Option<f64>,
+    speed_table: Option<String>,
 ) -> PyResult<TimeSeries<'py>> {
-    let o = Opts::new(options, MODEL_OPTIONS)?;
-    let model = model_from(model, &o)?;
-    let speed_table: Option<String> = o.get("speed_table")?;
+    let args = ModelArgs {
+        method,
+        alpha,
+        beta,
+        mu,
+        a_r,
+        a_x,
+        coupling,
+    };
+    let model = model_from(model, &args)?;
     let layer = layer_from(speed_table.as_deref(), None)?;
     let items = schedule
         .iter()
@@ -240,7 +210,7 @@ fn cpg_load_schedule<'py>(
 #[pyclass(module = "shoal._shoal", name = "CpgModel")]
 pub struct CpgModel {
     inner: Box<dyn DynCpg>,
-    model: String,
+    spec: ModelSpec,
 }
 
 fn dyn_command(
@@ -261,28 +231,49 @@ fn arr<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
 #[pymethods]
 impl CpgModel {
     #[new]
-    #[pyo3(signature = (model, freq, amplitudes, biases, offsets=None, options=None))]
+    #[pyo3(signature = (model, freq, amplitudes, biases, offsets=None, *, method=None, alpha=None, beta=None, mu=None, a_r=None, a_x=None, coupling=None))]
+    #[allow(clippy::too_many_arguments)]
     fn new(
         model: &str,
         freq: f64,
         amplitudes: Vec<f64>,
         biases: Vec<f64>,
         offsets: Option<Vec<f64>>,
-        options: Option<Bound<'_, PyDict>>,
+        method: Option<String>,
+        alpha: Option<f64>,
+        beta: Option<f64>,
+        mu: Option<f64>,
+        a_r: Option<f64>,
+        a_x: Option<f64>,
+        coupling: Option<f64>,
     ) -> PyResult<Self> {
-        let o = Opts::new(options, &MODEL_OPTIONS[..7])?;
-        let m = model_from(model, &o)?;
+        let args = ModelArgs {
+            method,
+            alpha,
+            beta,
+            mu,
+            a_r,
+            a_x,
+            coupling,
+        };
+        let m = model_from(model, &args)?;
         let cmd = dyn_command(freq, amplitudes, biases, offsets)?;
         Ok(Self {
             inner: dynamic::new_dyn(&m, &cmd).map_err(err)?,
-            model: model.to_ascii_lowercase(),
+            spec: m.spec(),
         })
     }
 
     /// "linear" or "ijspeert".
     #[getter]
-    fn model(&self) -> &str {
-        &self.model
+    fn model(&self) -> &'static str {
+        self.spec.model_name()
+    }
+
+    /// "exact" or "rk4".
+    #[getter]
+    fn method(&self) -> &'static str {
+        self.spec.method_name()
     }
 
     /// Joint count N.
@@ -547,56 +538,51 @@ fn cpg_servo_pulses(
 }
 
 /// APSO (section 3.2) with a Python callable `fitness(position) -> float`;
-/// exceptions raised by the callable propagate unchanged. Options:
-/// particles, iterations, c1, c2, w0, repeats, velocity_limit, maximize, seed.
+/// exceptions raised by the callable propagate unchanged. Settings left at
+/// None keep shoal-cpg's defaults (`Apso::new`, the thesis's values).
 #[pyfunction]
-#[pyo3(signature = (fitness, bounds, options=None))]
+#[pyo3(signature = (fitness, bounds, *, particles=None, iterations=None, c1=None, c2=None, w0=None, repeats=None, velocity_limit=None, maximize=None, seed=None))]
+#[allow(clippy::too_many_arguments)]
 fn apso_optimize<'py>(
     py: Python<'py>,
     fitness: Bound<'py, PyAny>,
     bounds: Vec<(f64, f64)>,
-    options: Option<Bound<'py, PyDict>>,
+    particles: Option<usize>,
+    iterations: Option<usize>,
+    c1: Option<f64>,
+    c2: Option<f64>,
+    w0: Option<f64>,
+    repeats: Option<usize>,
+    velocity_limit: Option<f64>,
+    maximize: Option<bool>,
+    seed: Option<u64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let o = Opts::new(
-        options,
-        &[
-            "particles",
-            "iterations",
-            "c1",
-            "c2",
-            "w0",
-            "repeats",
-            "velocity_limit",
-            "maximize",
-            "seed",
-        ],
-    )?;
     let mut apso = Apso::new(bounds);
-    if let Some(v) = o.get("particles")? {
+    if let Some(v) = particles {
         apso.particles = v;
     }
-    if let Some(v) = o.get("iterations")? {
+    if let Some(v) = iterations {
         apso.iterations = v;
     }
-    if let Some(v) = o.get("c1")? {
+    if let Some(v) = c1 {
         apso.c1 = v;
     }
-    if let Some(v) = o.get("c2")? {
+    if let Some(v) = c2 {
         apso.c2 = v;
     }
-    if let Some(v) = o.get("w0")? {
+    if let Some(v) = w0 {
         apso.w0 = v;
     }
-    if let Some(v) = o.get("repeats")? {
+    if let Some(v) = repeats {
         apso.repeats = v;
     }
-    if let Some(v) = o.get("velocity_limit")? {
+    if let Some(v) = velocity_limit {
         apso.velocity_limit = v;
     }
-    if let Some(v) = o.get::<bool>("maximize")? {
+    if let Some(v) = maximize {
         apso.goal = if v { Goal::Maximize } else { Goal::Minimize };
     }
-    if let Some(v) = o.get("seed")? {
+    if let Some(v) = seed {
         apso.seed = v;
     }
     let result = apso.run(|x: &[f64]| -> PyResult<f64> {

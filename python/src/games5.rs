@@ -349,6 +349,11 @@ fn games_fermi_sweep<'py>(
 
 /// Registers the chapter-5 names.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    use shoal_games::reactive::{ALLC, STFT, TFT};
+    m.add("GAMES_ALLC", (ALLC.u, ALLC.p, ALLC.q))?;
+    m.add("GAMES_TFT", (TFT.u, TFT.p, TFT.q))?;
+    m.add("GAMES_STFT", (STFT.u, STFT.p, STFT.q))?;
+    m.add("GAMES_THESIS_ETAS", fermi::thesis_etas().to_vec())?;
     m.add_function(wrap_pyfunction!(games_snowdrift, m)?)?;
     m.add_function(wrap_pyfunction!(games_stage_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(games_nash, m)?)?;

@@ -10,6 +10,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use shoal_games::GamesError;
 use shoal_games::obstacle::evolution::{Evolution, ThresholdSchedule, Trace};
+use shoal_games::obstacle::experiments::{self, Case, TABLE_6_3, TABLE_6_3_OBSTACLE_3};
+use shoal_games::obstacle::fit::TABLE_6_2;
 use shoal_games::obstacle::fit::{self, FitResult, SuccessTable};
 use shoal_games::obstacle::montecarlo::{
     self, Control, PointResult, Quantities, SweepResult, unit_rng,
@@ -26,51 +28,6 @@ fn err(e: GamesError) -> PyErr {
         }
         GamesError::Cancelled => pyo3::exceptions::PyKeyboardInterrupt::new_err("cancelled"),
         other => errors::parameter(other.to_string()),
-    }
-}
-
-/// The optional keyword settings shared by the run functions, read from an
-/// `options` dict: `seed`, `run`, `beta`, `initial`, `literal`, `threads`.
-struct Options {
-    seed: u64,
-    run: u64,
-    beta: f64,
-    initial: Option<Vec<f64>>,
-    literal: bool,
-    threads: Option<usize>,
-}
-
-impl Options {
-    fn from(dict: Option<Bound<'_, PyDict>>, allowed: &[&str]) -> PyResult<Self> {
-        let mut o = Options {
-            seed: 0,
-            run: 0,
-            beta: task::THESIS_BETA,
-            initial: None,
-            literal: false,
-            threads: None,
-        };
-        let Some(d) = dict else { return Ok(o) };
-        for (k, v) in d.iter() {
-            let key: String = k.extract()?;
-            if !allowed.contains(&key.as_str()) {
-                return Err(errors::parameter(format!(
-                    "unknown option `{key}` (allowed: {})",
-                    allowed.join(", ")
-                )));
-            }
-            let bad = |_| errors::parameter(format!("option `{key}` has the wrong type"));
-            match key.as_str() {
-                "seed" => o.seed = v.extract().map_err(bad)?,
-                "run" => o.run = v.extract().map_err(bad)?,
-                "beta" => o.beta = v.extract().map_err(bad)?,
-                "initial" => o.initial = v.extract().map_err(bad)?,
-                "literal" => o.literal = v.extract().map_err(bad)?,
-                "threads" => o.threads = v.extract().map_err(bad)?,
-                _ => {}
-            }
-        }
-        Ok(o)
     }
 }
 
@@ -141,7 +98,7 @@ fn sweep_interruptible(
 
 /// f(n_C, T) of eq. (6.2).
 #[pyfunction]
-#[pyo3(signature = (n_c, threshold, beta=10.0))]
+#[pyo3(signature = (n_c, threshold, beta=task::THESIS_BETA))]
 fn obstacle_success_probability(n_c: f64, threshold: f64, beta: f64) -> PyResult<f64> {
     task::check_beta(beta).map_err(err)?;
     if !(n_c.is_finite() && threshold.is_finite()) {
@@ -178,21 +135,23 @@ fn trace_dict<'py>(py: Python<'py>, tr: Trace) -> PyResult<Bound<'py, PyDict>> {
 }
 
 /// One evolution with full per-task records: run `run` of a one-point
-/// sweep with master seed `seed`, or the literal engine if `literal`
-/// (options: seed, run, beta, initial, literal).
+/// sweep with master seed `seed`, or the literal engine if `literal`.
 #[pyfunction]
-#[pyo3(signature = (n, lam, schedule, tasks, options=None))]
+#[pyo3(signature = (n, lam, schedule, tasks, *, seed=0, run=0, beta=task::THESIS_BETA, initial=None, literal=false))]
+#[allow(clippy::too_many_arguments)]
 fn obstacle_evolve<'py>(
     py: Python<'py>,
     n: usize,
     lam: f64,
     schedule: Vec<(u64, f64)>,
     tasks: u64,
-    options: Option<Bound<'py, PyDict>>,
+    seed: u64,
+    run: u64,
+    beta: f64,
+    initial: Option<Vec<f64>>,
+    literal: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let o = Options::from(options, &["seed", "run", "beta", "initial", "literal"])?;
-    let ev = evolution(n, lam, schedule, tasks, o.beta, o.initial)?;
-    let (seed, run, literal) = (o.seed, o.run, o.literal);
+    let ev = evolution(n, lam, schedule, tasks, beta, initial)?;
     let tr = py.detach(|| {
         let mut rng = unit_rng(seed, 0, run);
         let mut tr = Trace::with_capacity(ev.n(), ev.tasks() as usize);
@@ -231,10 +190,10 @@ fn point_dict<'py>(py: Python<'py>, p: &PointResult) -> PyResult<Bound<'py, PyDi
 }
 
 /// Means over `runs` independent evolutions of one point, with 95 %
-/// confidence half-widths over runs (options: seed, beta, initial,
-/// threads).
+/// confidence half-widths over runs (`threads`: None for all cores).
 #[pyfunction]
-#[pyo3(signature = (n, lam, schedule, tasks, runs, options=None))]
+#[pyo3(signature = (n, lam, schedule, tasks, runs, *, seed=0, beta=task::THESIS_BETA, initial=None, threads=None))]
+#[allow(clippy::too_many_arguments)]
 fn obstacle_run<'py>(
     py: Python<'py>,
     n: usize,
@@ -242,22 +201,24 @@ fn obstacle_run<'py>(
     schedule: Vec<(u64, f64)>,
     tasks: u64,
     runs: u64,
-    options: Option<Bound<'py, PyDict>>,
+    seed: u64,
+    beta: f64,
+    initial: Option<Vec<f64>>,
+    threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let o = Options::from(options, &["seed", "beta", "initial", "threads"])?;
-    let ev = evolution(n, lam, schedule, tasks, o.beta, o.initial)?;
-    let r = sweep_interruptible(py, std::slice::from_ref(&ev), runs, o.seed, o.threads)?;
+    let ev = evolution(n, lam, schedule, tasks, beta, initial)?;
+    let r = sweep_interruptible(py, std::slice::from_ref(&ev), runs, seed, threads)?;
     let d = point_dict(py, &r.points[0])?;
-    d.set_item("seed", o.seed)?;
+    d.set_item("seed", seed)?;
     d.set_item("wall_seconds", r.wall_seconds)?;
     Ok(d)
 }
 
 /// The grid sweep N x lambda x T/N (section 6.4.2): 1-D arrays over the
-/// points in grid order (N outermost, then lambda, then T/N); options:
-/// seed, beta, threads.
+/// points in grid order (N outermost, then lambda, then T/N).
 #[pyfunction]
-#[pyo3(signature = (ns, lambdas, threshold_fracs, tasks, runs, options=None))]
+#[pyo3(signature = (ns, lambdas, threshold_fracs, tasks, runs, *, seed=0, beta=task::THESIS_BETA, threads=None))]
+#[allow(clippy::too_many_arguments)]
 fn obstacle_sweep<'py>(
     py: Python<'py>,
     ns: Vec<usize>,
@@ -265,10 +226,10 @@ fn obstacle_sweep<'py>(
     threshold_fracs: Vec<f64>,
     tasks: u64,
     runs: u64,
-    options: Option<Bound<'py, PyDict>>,
+    seed: u64,
+    beta: f64,
+    threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let o = Options::from(options, &["seed", "beta", "threads"])?;
-    let (seed, beta, threads) = (o.seed, o.beta, o.threads);
     let points = montecarlo::grid(&ns, &lambdas, &threshold_fracs, tasks, beta).map_err(err)?;
     let r = sweep_interruptible(py, &points, runs, seed, threads)?;
     let d = PyDict::new(py);
@@ -339,7 +300,7 @@ fn tables_from(rows: Vec<TableRow>) -> PyResult<Vec<SuccessTable>> {
 
 /// Least-squares fit of T in eq. (6.2) at fixed beta (section 6.3.2).
 #[pyfunction]
-#[pyo3(signature = (n_c, rates, beta=10.0, label=String::new()))]
+#[pyo3(signature = (n_c, rates, beta=task::THESIS_BETA, label=String::new()))]
 fn obstacle_fit<'py>(
     py: Python<'py>,
     n_c: Vec<f64>,
@@ -381,8 +342,71 @@ fn obstacle_min_acceptable_beta(
     fit::min_acceptable_beta(&tables_from(tables)?, rmse_max, lo, hi).map_err(err)
 }
 
+/// The threshold schedule of section 6.4.3 (errata 3) for N fish:
+/// `[(1, 0.1 N), (2001, 0.9 N), (4001, 0.1 N)]`.
+#[pyfunction]
+#[pyo3(signature = (n=10))]
+fn obstacle_changed_schedule(n: usize) -> Vec<(u64, f64)> {
+    ThresholdSchedule::thesis_changed(n).segments().to_vec()
+}
+
+fn case_dict<'py>(py: Python<'py>, c: &Case, fixed: bool) -> PyResult<Bound<'py, PyDict>> {
+    let ev = &c.evolution;
+    let d = PyDict::new(py);
+    d.set_item("figure", c.figure)?;
+    d.set_item("n", ev.n())?;
+    d.set_item("lam", ev.lambda())?;
+    if fixed {
+        d.set_item("threshold", ev.schedule().threshold_at(1))?;
+    } else {
+        d.set_item("segments", ev.schedule().segments().to_vec())?;
+    }
+    d.set_item("tasks", ev.tasks())?;
+    Ok(d)
+}
+
+/// The settings of Figs. 6.13-6.18 (section 6.4.1), in figure order.
+#[pyfunction]
+fn obstacle_fixed_tasks(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    experiments::fixed_tasks()
+        .map_err(err)?
+        .iter()
+        .map(|c| case_dict(py, c, true))
+        .collect()
+}
+
+/// The settings of Figs. 6.35-6.37 (section 6.4.3), in figure order.
+#[pyfunction]
+fn obstacle_changed_tasks(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
+    experiments::changed_tasks()
+        .map_err(err)?
+        .iter()
+        .map(|c| case_dict(py, c, false))
+        .collect()
+}
+
 /// Registers the chapter-6 names.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("OBSTACLE_BETA", task::THESIS_BETA)?;
+    m.add("OBSTACLE_SWEEP_N", experiments::SWEEP_N.to_vec())?;
+    m.add("OBSTACLE_SWEEP_LAMBDAS", experiments::sweep_lambdas())?;
+    m.add(
+        "OBSTACLE_SWEEP_THRESHOLD_FRACS",
+        experiments::sweep_threshold_fracs(),
+    )?;
+    m.add("OBSTACLE_SWEEP_RUNS", experiments::SWEEP_RUNS)?;
+    m.add("OBSTACLE_SIM_TASKS", experiments::SIM_TASKS)?;
+    m.add("OBSTACLE_EXPERIMENT_TASKS", experiments::EXPERIMENT_TASKS)?;
+    m.add("OBSTACLE_TABLE_6_2", TABLE_6_2.to_vec())?;
+    let table_6_3: Vec<_> = TABLE_6_3
+        .iter()
+        .chain(std::iter::once(&TABLE_6_3_OBSTACLE_3))
+        .copied()
+        .collect();
+    m.add("OBSTACLE_TABLE_6_3", table_6_3)?;
+    m.add_function(wrap_pyfunction!(obstacle_changed_schedule, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_fixed_tasks, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_changed_tasks, m)?)?;
     m.add_function(wrap_pyfunction!(obstacle_success_probability, m)?)?;
     m.add_function(wrap_pyfunction!(obstacle_evolve, m)?)?;
     m.add_function(wrap_pyfunction!(obstacle_run, m)?)?;

@@ -6,6 +6,8 @@
 
 use pyo3::prelude::*;
 
+#[cfg(feature = "cli")]
+mod cli;
 mod control;
 mod cpg;
 pub mod errors;
@@ -20,6 +22,8 @@ mod sim;
 #[pymodule]
 fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    #[cfg(feature = "cli")]
+    cli::register(m)?;
     control::register(m)?;
     cpg::register(m)?;
     fish::register(m)?;

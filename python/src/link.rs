@@ -6,7 +6,7 @@
 //! on-board program (`shoal_fish::simulate`, `shoal_fish::serve`).
 //!
 //! Packets cross the boundary as dicts (the JSON form of
-//! `shoal_link::json`), converted through Python's `json` module.
+//! `shoal_link::json`), converted directly by pythonize (no JSON text).
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
@@ -50,17 +50,16 @@ fn err(e: Error) -> PyErr {
     }
 }
 
+/// A JSON value as Python objects (dicts, lists, ints, floats, strings),
+/// built directly by pythonize.
 fn to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
-    py.import("json")?.call_method1("loads", (v.to_string(),))
+    pythonize::pythonize(py, v).map_err(|e| errors::parameter(e.to_string()))
 }
 
+/// Python objects (dicts, lists, tuples, numbers, strings) as a JSON value,
+/// read directly by pythonize.
 fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
-    let text: String = obj
-        .py()
-        .import("json")?
-        .call_method1("dumps", (obj,))?
-        .extract()?;
-    serde_json::from_str(&text).map_err(|e| errors::parameter(e.to_string()))
+    pythonize::depythonize(obj).map_err(|e| errors::parameter(e.to_string()))
 }
 
 fn stats_json(s: &DecoderStats) -> Value {
@@ -147,6 +146,14 @@ fn event_json(e: &Event) -> Value {
         Event::PeerRestarted { peer, epoch } => json!({"event": "peer_restarted",
             "peer": peer, "epoch": epoch}),
     }
+}
+
+/// Parses hex text (whitespace, `:` and `-` separators and a `0x` prefix
+/// allowed; shoal-link's `json::from_hex`, as `shoal link decode`).
+#[pyfunction]
+fn link_from_hex<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyBytes>> {
+    let b = shoal_link::json::from_hex(text).map_err(err)?;
+    Ok(PyBytes::new(py, &b))
 }
 
 /// Encodes a packet dict (`{"seq", "src", "dst", "flags", "epoch", "message":
@@ -676,6 +683,8 @@ impl Drop for LinkHost {
 
 /// Registers the link bindings.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("LINK_MESSAGE_TYPES", shoal_link::json::TYPE_NAMES.to_vec())?;
+    m.add_function(wrap_pyfunction!(link_from_hex, m)?)?;
     m.add_function(wrap_pyfunction!(link_encode, m)?)?;
     m.add_function(wrap_pyfunction!(link_decode, m)?)?;
     m.add_function(wrap_pyfunction!(link_message_specs, m)?)?;

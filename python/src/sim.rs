@@ -7,7 +7,8 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::errors::{self, Kind};
-use shoal_sim2d::{FishParams, Quiet, Scenario, SimError};
+use shoal_sim2d::scenario::ObstacleScenario;
+use shoal_sim2d::{FishParams, FormationScenario, Kind as SimKind, Quiet, Scenario, SimError};
 
 fn to_py(e: SimError) -> PyErr {
     match e {
@@ -49,8 +50,8 @@ fn sim_run<'py>(
         .map_err(to_py)?;
     let d = PyDict::new(py);
     let summary =
-        serde_json::to_string(&out.summary).map_err(|e| errors::parameter(e.to_string()))?;
-    d.set_item("summary_json", summary)?;
+        pythonize::pythonize(py, &out.summary).map_err(|e| errors::parameter(e.to_string()))?;
+    d.set_item("summary", summary)?;
     let nf = out.frames.len();
     let nfish = out.frames.first().map(|f| f.fish.len()).unwrap_or(0);
     let t: Vec<f64> = out.frames.iter().map(|f| f.t).collect();
@@ -204,8 +205,170 @@ fn sim_formation_scenario() -> &'static str {
     include_str!("../../scenarios/formation.toml")
 }
 
+/// Writes a built scenario as TOML (validated when it is run, as a file
+/// is, so that a bad value is an error naming its line).
+fn scenario_toml(s: &Scenario) -> PyResult<String> {
+    s.to_toml().map_err(to_py)
+}
+
+/// A swim or turn scenario (one fish in open water under one constant
+/// command, `Scenario::single`) as TOML; what is not given keeps the
+/// simulator's defaults (seed 1, dt 1 ms).
+#[pyfunction]
+#[pyo3(signature = (kind, freq, offset, duration, *, seed=None, dt=None))]
+fn sim_single_scenario(
+    kind: &str,
+    freq: f64,
+    offset: f64,
+    duration: f64,
+    seed: Option<u64>,
+    dt: Option<f64>,
+) -> PyResult<String> {
+    let kind = match kind {
+        "swim" => SimKind::Swim,
+        "turn" => SimKind::Turn,
+        other => {
+            return Err(errors::parameter(format!(
+                "kind {other:?}: expected \"swim\" or \"turn\""
+            )));
+        }
+    };
+    let mut s = Scenario::single(kind, freq, offset, duration);
+    if let Some(v) = seed {
+        s.seed = v;
+    }
+    if let Some(v) = dt {
+        s.dt = v;
+    }
+    scenario_toml(&s)
+}
+
+/// The obstacle experiment of section 6.3 (`Scenario::obstacle`, the
+/// thesis tank) as TOML; what is not given keeps the simulator's defaults.
+#[pyfunction]
+#[pyo3(signature = (*, fish=None, number=None, tasks=None, seed=None, fixed_pushers=None, dt=None))]
+fn sim_obstacle_scenario(
+    fish: Option<usize>,
+    number: Option<u8>,
+    tasks: Option<usize>,
+    seed: Option<u64>,
+    fixed_pushers: Option<usize>,
+    dt: Option<f64>,
+) -> PyResult<String> {
+    let mut o = ObstacleScenario::default();
+    if let Some(v) = fish {
+        o.fish = v;
+    }
+    if let Some(v) = number {
+        o.number = v;
+    }
+    if let Some(v) = tasks {
+        o.tasks = v;
+    }
+    o.fixed_pushers = fixed_pushers;
+    let defaults = Scenario::single(SimKind::Obstacle, 0.0, 0.0, 0.0);
+    let mut s = Scenario::obstacle(o, seed.unwrap_or(defaults.seed));
+    if let Some(v) = dt {
+        s.dt = v;
+    }
+    scenario_toml(&s)
+}
+
+/// The formation scenario of section 4.3 (`Scenario::formation` with
+/// `FormationScenario::default()`, a 10 m flume) as TOML; what is not given
+/// keeps the simulator's defaults.
+#[pyfunction]
+#[pyo3(signature = (*, diamond=None, gamma=None, duration=None, freq=None, bits=None, delay=None, rate=None, coupling=None, coupling_start=None, loss=None, estimator=None, initial_phases=None, tank_length=None, seed=None, dt=None, log_period=None))]
+#[allow(clippy::too_many_arguments)]
+fn sim_formation_scenario_toml(
+    diamond: Option<Vec<usize>>,
+    gamma: Option<f64>,
+    duration: Option<f64>,
+    freq: Option<f64>,
+    bits: Option<u32>,
+    delay: Option<f64>,
+    rate: Option<f64>,
+    coupling: Option<bool>,
+    coupling_start: Option<f64>,
+    loss: Option<f64>,
+    estimator: Option<String>,
+    initial_phases: Option<Vec<f64>>,
+    tank_length: Option<f64>,
+    seed: Option<u64>,
+    dt: Option<f64>,
+    log_period: Option<f64>,
+) -> PyResult<String> {
+    let mut f = FormationScenario::default();
+    if let Some(v) = diamond {
+        f.diamond = v;
+    }
+    if let Some(v) = gamma {
+        f.gamma = v;
+    }
+    if let Some(v) = freq {
+        f.freq = v;
+    }
+    if let Some(v) = bits {
+        f.bits = v;
+    }
+    if let Some(v) = delay {
+        f.delay = v;
+    }
+    if let Some(v) = rate {
+        f.rate = v;
+    }
+    if let Some(v) = coupling {
+        f.coupling = v;
+    }
+    if let Some(v) = coupling_start {
+        f.coupling_start = v;
+    }
+    if let Some(v) = loss {
+        f.loss = v;
+    }
+    if let Some(v) = estimator {
+        f.estimator =
+            serde_json::from_value(serde_json::Value::String(v.clone())).map_err(|_| {
+                errors::parameter(format!(
+                    "estimator {v:?}: expected \"hold\", \"arrival\" or \"sample\""
+                ))
+            })?;
+    }
+    f.initial_phases = initial_phases;
+    // The defaults a scenario file gets (duration 20 s, seed 1).
+    let defaults = Scenario::from_toml_str("kind = \"formation\"", "<defaults>").map_err(to_py)?;
+    let mut s = Scenario::formation(
+        f,
+        duration.unwrap_or(defaults.duration),
+        seed.unwrap_or(defaults.seed),
+    );
+    if let (Some(v), Some(t)) = (tank_length, s.tank.as_mut()) {
+        t.length = v;
+    }
+    if let Some(v) = dt {
+        s.dt = v;
+    }
+    if let Some(v) = log_period {
+        s.log_period = v;
+    }
+    scenario_toml(&s)
+}
+
+/// Parses and validates scenario TOML and writes it back in full (every
+/// default spelled out): two texts of the same scenario give the same text.
+#[pyfunction]
+#[pyo3(signature = (toml, file = "<string>"))]
+fn sim_normalize_scenario(toml: &str, file: &str) -> PyResult<String> {
+    let s = Scenario::from_toml_str(toml, file).map_err(to_py)?;
+    scenario_toml(&s)
+}
+
 /// Registers the simulator's functions.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(sim_single_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_obstacle_scenario, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_formation_scenario_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_normalize_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sim_run, m)?)?;
     m.add_function(wrap_pyfunction!(sim_measure, m)?)?;
     m.add_function(wrap_pyfunction!(sim_default_scenario, m)?)?;

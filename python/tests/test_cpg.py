@@ -67,7 +67,6 @@ def test_identical_to_cli(model: str) -> None:
         [
             shoal_binary(),
             "cpg",
-            "--model",
             model,
             "--freq",
             "1.0",
@@ -105,7 +104,7 @@ def test_nan_and_bad_input_raise_value_error() -> None:
         cpg.simulate(**dict(ACCEPT, biases=[0.1]))
     with pytest.raises(ParameterError, match="at least 2 joints"):
         cpg.simulate(**dict(ACCEPT, amplitudes=[0.5], biases=[], offsets=[0.0]))
-    with pytest.raises(ParameterError, match="unknown model"):
+    with pytest.raises(ParameterError, match="unknown CPG model"):
         cpg.simulate(**dict(ACCEPT, model="hopf"))
     with pytest.raises(ParameterError, match="outside"):
         cpg.simulate(freq=3.5, duration=0.1)

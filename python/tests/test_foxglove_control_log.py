@@ -150,7 +150,7 @@ def test_link_monitor_log_decodes_with_the_official_schemas(tmp_path: Path) -> N
     tty.setraw(slave)
     port = os.ttyname(slave)
     proc = subprocess.Popen(
-        [shoal_binary(), "link", "monitor", "--port", port, "--json", "--duration", "2.5", "--log", str(log)],
+        [shoal_binary(), "link", "monitor", "--port", port, "--json", "--duration", "2.5", "--output", str(log)],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )

@@ -152,7 +152,7 @@ def test_served_tank_live_scene_decodes(tmp_path) -> None:
         [
             shoal_binary(),
             "sim",
-            "--serve",
+            "serve",
             os.path.join(root, "scenarios", "control", "goto.toml"),
             "--poses-to",
             f"udp://127.0.0.1:{sink.getsockname()[1]}",

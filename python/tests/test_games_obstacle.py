@@ -124,8 +124,11 @@ def test_errors_are_typed():
         obstacle.schedule(5, threshold=1.0, threshold_frac=0.5)
     from shoal import _shoal
 
-    with pytest.raises(ParameterError):
-        _shoal.obstacle_run(5, 0.5, [(1, 2.0)], 10, 1, {"sed": 1})
+    # Real keyword arguments: a misspelt one is Python's own TypeError.
+    with pytest.raises(TypeError, match="sed"):
+        _shoal.obstacle_run(5, 0.5, [(1, 2.0)], 10, 1, sed=1)  # type: ignore[call-arg]
+    with pytest.raises(TypeError):
+        _shoal.obstacle_run(5, 0.5, [(1, 2.0)], 10, 1, {"seed": 1})  # type: ignore[misc]
 
 
 def test_ctrl_c_interrupts_a_long_sweep():

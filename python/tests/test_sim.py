@@ -128,7 +128,7 @@ def test_formation_reaches_antiphase_and_returns_phases(tmp_path) -> None:
     assert c.summary["sync_time"] is None and c.antiphase_error[-1] > 3.0
     # Other kinds have empty formation arrays; bad values name the line.
     assert sim.run(sim.swim(duration=0.5)).pairs.shape == (0, 2)
-    with pytest.raises(ParseError, match=r":13:.*bits"):
+    with pytest.raises(ParseError, match=r":\d+:.*bits"):
         sim.run(sim.formation(bits=17))
     assert 'kind = "formation"' in sim.formation_scenario()
 

@@ -44,7 +44,12 @@ pub struct ControlArgs {
     pub poses: Option<String>,
     /// Write the MCAP log (observations, commands, link events, loop
     /// timing) here; a hard kill loses at most its last half second.
-    #[arg(long, short = 'o')]
+    #[arg(
+        short = 'o',
+        long = "output",
+        visible_alias = "log",
+        value_name = "FILE"
+    )]
     pub log: Option<String>,
     /// Live view: serve the log's channels over the Foxglove WebSocket
     /// protocol at ADDR (`PORT`, `HOST:PORT` or `HOST`; default
@@ -59,15 +64,19 @@ pub struct ControlArgs {
     pub live: Option<String>,
     /// Write a PNG of the fish's (and the obstacle's) paths as the camera
     /// saw them here, when the run ends.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE")]
     pub png: Option<String>,
     /// End after this many seconds (default: when the controller is done,
     /// the replay ends, or on SIGINT/SIGTERM).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Print the summary as JSON (no progress bar).
     #[arg(long)]
     pub json: bool,
+    /// With `--json`: the loop's wall-clock statistics (`latency`,
+    /// `jitter`, `cycle_time`, `controller_cost`, `duration_s`).
+    #[arg(long, requires = "json")]
+    pub timings: bool,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -258,6 +267,15 @@ fn pose_source(input: &PoseInput, fish: &[u8]) -> CliResult<Box<dyn PoseSource>>
     }
 }
 
+/// The loop report's wall-clock fields, in the JSON only with `--timings`.
+const TIMINGS: [&str; 5] = [
+    "latency",
+    "jitter",
+    "cycle_time",
+    "controller_cost",
+    "duration_s",
+];
+
 /// Runs `shoal control`.
 pub fn run_control(a: ControlArgs) -> CliResult {
     let scenario = Scenario::load(&a.scenario).map_err(|e| CliError::Usage(e.to_string()))?;
@@ -301,9 +319,13 @@ pub fn run_control(a: ControlArgs) -> CliResult {
         RadioInput::Shared(dev) => LinkRadio::open_shared(dev, &fish, rcfg),
         RadioInput::PerFish(ports) => LinkRadio::open_per_fish(ports, rcfg),
     }
-    .map_err(|e| usage("--radio", e))?;
+    // A device that cannot be opened, a log that cannot be created: runtime
+    // errors (exit status 1).
+    .map_err(|e| CliError::Core(format!("--radio: {e}")))?;
     let mut log = match (&a.log, &live) {
-        (Some(p), _) => Some(ControlLog::create(p).map_err(|e| usage("--log", e))?),
+        (Some(p), _) => {
+            Some(ControlLog::create(p).map_err(|e| CliError::Core(format!("--output: {e}")))?)
+        }
         (None, Some(_)) => Some(ControlLog::without_file()),
         (None, None) => None,
     };
@@ -344,12 +366,13 @@ pub fn run_control(a: ControlArgs) -> CliResult {
     }
     // The picture is written whatever ended the run.
     if let (Some(p), Some(t)) = (&a.png, &trails) {
-        let bytes = t
-            .render_png(200.0)
-            .map_err(|e| CliError::Core(e.to_string()))?;
+        let bytes = t.render_png(200.0)?;
         std::fs::write(p, bytes).map_err(|e| CliError::io(p.clone(), e))?;
     }
-    let report = report.map_err(|e| CliError::Core(e.to_string()))?;
+    let report = report.map_err(|e| match e {
+        e @ shoal_control::rt::ControlIoError::Config { .. } => CliError::Usage(e.to_string()),
+        e => e.into(),
+    })?;
     let summary = serde_json::json!({
         "schema_version": 1,
         "scenario": a.scenario,
@@ -357,6 +380,14 @@ pub fn run_control(a: ControlArgs) -> CliResult {
         "controller": controller.summary(),
     });
     if a.json {
+        let mut summary = summary;
+        if !a.timings
+            && let Some(l) = summary.get_mut("loop").and_then(|l| l.as_object_mut())
+        {
+            for wall_clock in TIMINGS {
+                l.remove(wall_clock);
+            }
+        }
         println!("{summary}");
     } else {
         println!(

@@ -1,27 +1,21 @@
-//! `shoal cpg`: run a CPG (the linear one of thesis eqs. 3.5-3.8 or
-//! Ijspeert's, eqs. 3.16-3.19) under given commands or a command schedule
-//! and write CSV `t,theta1,...,thetaN`; and the default demo of
-//! `cargo run --release` (the Fig. 3.5 behaviour sequence).
+//! `shoal cpg linear|ijspeert|demo`: run a CPG (the linear one of thesis
+//! eqs. 3.5-3.8 or Ijspeert's, eqs. 3.16-3.19; one subcommand per model,
+//! each with only its own constants, parsed into shoal-cpg's
+//! [`ModelSpec`]) under given commands or a command schedule and write CSV
+//! `t,theta1,...,thetaN`; and the Fig. 3.5 behaviour-sequence demo.
 
 use std::io::Write;
 use std::path::PathBuf;
 
 use clap::ValueEnum;
 use shoal_cpg::dynamic::{self, DynCommand, Model, Schedule};
-use shoal_cpg::{Gains, IjspeertParams, Integrator, SpeedTable, TransitionLayer};
+use shoal_cpg::{
+    Gains, IjspeertParams, LinearMethod, ModelSpec, RkMethod, SpeedTable, TransitionLayer,
+};
 
 use super::{CliError, CliResult};
 
-/// CPG model.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum ModelArg {
-    /// The partially linearized CPG (thesis eqs. 3.5-3.8, stable sign of 3.3).
-    Linear,
-    /// Ijspeert's CPG (thesis eqs. 3.16-3.19), integrated with RK4.
-    Ijspeert,
-}
-
-/// Stepper of the linear CPG.
+/// Stepper of the linear CPG (shoal-cpg's [`LinearMethod`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum MethodArg {
     /// Exact discretization (closed form; default).
@@ -30,37 +24,89 @@ pub enum MethodArg {
     Rk4,
 }
 
-/// Run a CPG under given commands and print CSV `t,theta1,...,thetaN`.
-///
-/// The CPG starts from the zero state. Without `--schedule` one command
-/// holds for the whole run: `--freq`, and `--amplitudes`, `--biases`,
-/// `--offsets` (comma-separated lists; negative numbers are fine, e.g.
-/// `--biases=-0.7,-1.6`). For 3 joints, missing amplitudes/biases come from
-/// the transition layer's speed table at `--freq` and missing offsets from
-/// the direction controller (`--direction X`: X_1 = X_2 = X, X_3 = 0).
-#[derive(Debug, clap::Args)]
-#[command(after_help = "\
+impl From<MethodArg> for LinearMethod {
+    fn from(m: MethodArg) -> Self {
+        match m {
+            MethodArg::Exact => LinearMethod::Exact,
+            MethodArg::Rk4 => LinearMethod::Rk4,
+        }
+    }
+}
+
+const AFTER_HELP: &str = "\
 The CPG starts from the zero state; output: CSV `t,theta1,...,thetaN` with t = k dt, k = 0..=floor(duration/dt).
 Lists are comma-separated and may hold negative numbers (`--biases=-0.7,-1.6` or `--biases -0.7,-1.6`).
 For 3 joints, missing --amplitudes/--biases come from the speed table at --freq (0.5-3.0 Hz) and
 missing --offsets from --direction X (X_1 = X_2 = X, X_3 = 0; default 0).
 Schedule file: [[command]] entries with t (first at 0), freq, and optional amplitudes, biases,
 offsets or direction, clamp; an entry applies from the first sample time >= t (docs/cpg.md).
-Example: shoal cpg --model linear --freq 1.0 --amplitudes 0.5,0.5,0.5 --biases=-0.7,-1.6 --offsets 0,0,0 --duration 5 --dt 0.001")]
+Example: shoal cpg linear --freq 1.0 --amplitudes 0.5,0.5,0.5 --biases=-0.7,-1.6 --offsets 0,0,0 --duration 5 --dt 0.001";
+
+/// Arguments of `shoal cpg`: the model is the subcommand.
+#[derive(Debug, clap::Args)]
 pub struct CpgArgs {
-    /// Print the Fig. 3.5 behaviour-sequence demo (transition layer -> linear
-    /// CPG) instead of CSV; it takes no other option.
-    #[arg(long, conflicts_with_all = ["model", "method", "freq", "amplitudes", "biases", "offsets", "direction", "clamp", "schedule", "speed_table", "duration", "dt", "alpha", "beta", "mu", "a_r", "a_x", "coupling", "output"])]
-    pub demo: bool,
-    /// CPG model.
-    #[arg(long, value_enum, default_value = "linear")]
-    pub model: ModelArg,
-    /// Stepper of the linear model [default: exact] (Ijspeert's model is always RK4).
-    #[arg(long, value_enum)]
-    pub method: Option<MethodArg>,
-    /// Desired frequency nu in Hz (Ijspeert: omega_i = 2 pi nu).
-    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
-    pub freq: f64,
+    /// The CPG model (or the demo).
+    #[command(subcommand)]
+    pub model: CpgCommand,
+}
+
+/// The subcommands of `shoal cpg`.
+#[derive(Debug, clap::Subcommand)]
+pub enum CpgCommand {
+    /// The partially linearized CPG (eqs. 3.5-3.8, stable sign of 3.3): CSV `t,theta1,...,thetaN`.
+    #[command(after_help = AFTER_HELP)]
+    Linear(LinearArgs),
+    /// Ijspeert's CPG (eqs. 3.16-3.19), RK4: CSV `t,theta1,...,thetaN`.
+    #[command(after_help = AFTER_HELP)]
+    Ijspeert(IjspeertArgs),
+    /// Print the Fig. 3.5 behaviour-sequence demo (transition layer -> exact linear CPG).
+    Demo,
+}
+
+/// `shoal cpg linear`.
+#[derive(Debug, clap::Args)]
+pub struct LinearArgs {
+    /// Stepper.
+    #[arg(long, value_enum, default_value = "exact")]
+    pub method: MethodArg,
+    /// Override alpha (1/s; default 11.68 nu, eq. 3.11).
+    #[arg(long, allow_hyphen_values = true)]
+    pub alpha: Option<f64>,
+    /// Override beta (1/s; default 11.68 nu, eq. 3.12).
+    #[arg(long, allow_hyphen_values = true)]
+    pub beta: Option<f64>,
+    /// Override mu (1/s; default 5.84 nu, eq. 3.13).
+    #[arg(long, allow_hyphen_values = true)]
+    pub mu: Option<f64>,
+    /// Commands, run length and output.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// `shoal cpg ijspeert` (always RK4: the model has no exact method).
+#[derive(Debug, clap::Args)]
+pub struct IjspeertArgs {
+    /// Amplitude gain a_r (rad/s; default 20, eq. 3.17).
+    #[arg(long, allow_hyphen_values = true)]
+    pub a_r: Option<f64>,
+    /// Offset gain a_x (rad/s; default 20, eq. 3.18).
+    #[arg(long, allow_hyphen_values = true)]
+    pub a_x: Option<f64>,
+    /// Coupling weight w_ij (1/s; default 5, eq. 3.16).
+    #[arg(long, allow_hyphen_values = true)]
+    pub coupling: Option<f64>,
+    /// Commands, run length and output.
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+/// One command for the whole run (instead of `--schedule`).
+#[derive(Debug, clap::Args)]
+#[group(id = "single_command", multiple = true)]
+pub struct CommandArgs {
+    /// Desired frequency nu in Hz (Ijspeert: omega_i = 2 pi nu) [default: 1].
+    #[arg(long, allow_hyphen_values = true)]
+    pub freq: Option<f64>,
     /// Desired amplitudes R_1,...,R_N in rad (N >= 2 joints).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub amplitudes: Option<Vec<f64>>,
@@ -76,8 +122,16 @@ pub struct CpgArgs {
     /// Clamp an out-of-range speed/direction command into range (reported on stderr) instead of failing.
     #[arg(long)]
     pub clamp: bool,
+}
+
+/// What every model's run reads: the commands, the run length, the output.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// The single command.
+    #[command(flatten)]
+    pub command: CommandArgs,
     /// Command schedule (TOML, `[[command]]` entries with t, freq, ...; see docs/cpg.md); replaces the single command.
-    #[arg(long, conflicts_with_all = ["freq", "amplitudes", "biases", "offsets", "direction", "clamp"])]
+    #[arg(long, conflicts_with = "single_command")]
     pub schedule: Option<PathBuf>,
     /// Speed table of the transition layer (TOML or JSON); default: the shipped table.
     #[arg(long)]
@@ -88,86 +142,70 @@ pub struct CpgArgs {
     /// Time step in s (the firmware runs at 0.02).
     #[arg(long, default_value_t = 0.001, allow_hyphen_values = true)]
     pub dt: f64,
-    /// Override alpha (1/s; default 11.68 nu, eq. 3.11). Linear model only.
-    #[arg(long, allow_hyphen_values = true)]
-    pub alpha: Option<f64>,
-    /// Override beta (1/s; default 11.68 nu, eq. 3.12). Linear model only.
-    #[arg(long, allow_hyphen_values = true)]
-    pub beta: Option<f64>,
-    /// Override mu (1/s; default 5.84 nu, eq. 3.13). Linear model only.
-    #[arg(long, allow_hyphen_values = true)]
-    pub mu: Option<f64>,
-    /// Ijspeert's amplitude gain a_r (rad/s; default 20).
-    #[arg(long, allow_hyphen_values = true)]
-    pub a_r: Option<f64>,
-    /// Ijspeert's offset gain a_x (rad/s; default 20).
-    #[arg(long, allow_hyphen_values = true)]
-    pub a_x: Option<f64>,
-    /// Ijspeert's coupling weight w_ij (1/s; default 5).
-    #[arg(long, allow_hyphen_values = true)]
-    pub coupling: Option<f64>,
     /// Write the CSV to this file instead of stdout.
     #[arg(long, short = 'o')]
     pub output: Option<PathBuf>,
 }
 
-fn core(e: shoal_cpg::CpgError) -> CliError {
-    CliError::Core(e.to_string())
+/// A command-line value rejected by shoal-cpg (exit status 2).
+fn usage(e: shoal_cpg::CpgError) -> CliError {
+    CliError::Usage(e.to_string())
 }
 
-fn model_of(args: &CpgArgs) -> CliResult<Model> {
-    match args.model {
-        ModelArg::Linear => {
-            if args.a_r.is_some() || args.a_x.is_some() || args.coupling.is_some() {
-                return Err(CliError::Usage(
-                    "--a-r, --a-x and --coupling apply to --model ijspeert only".into(),
-                ));
-            }
-            let integrator = match args.method {
-                None | Some(MethodArg::Exact) => Integrator::Exact,
-                Some(MethodArg::Rk4) => Integrator::Rk4,
-            };
-            Ok(Model::Linear {
-                integrator,
-                gains: Gains {
-                    alpha: args.alpha,
-                    beta: args.beta,
-                    mu: args.mu,
-                },
-            })
-        }
-        ModelArg::Ijspeert => {
-            if args.alpha.is_some() || args.beta.is_some() || args.mu.is_some() {
-                return Err(CliError::Usage(
-                    "--alpha, --beta and --mu apply to --model linear only".into(),
-                ));
-            }
-            if args.method == Some(MethodArg::Exact) {
-                return Err(CliError::Usage(
-                    "--method exact is not available for --model ijspeert (it is nonlinear; RK4 is used)".into(),
-                ));
-            }
-            let d = IjspeertParams::<f64>::default();
-            let p = IjspeertParams {
-                a_r: args.a_r.unwrap_or(d.a_r),
-                a_x: args.a_x.unwrap_or(d.a_x),
-                w: args.coupling.unwrap_or(d.w),
-            };
-            p.validate().map_err(core)?;
-            Ok(Model::Ijspeert(p))
+impl CpgCommand {
+    /// The model and method this subcommand chose (`None` for `demo`): the
+    /// same [`ModelSpec`] as its text form, e.g. `linear --method rk4` is
+    /// `"linear:rk4"`.
+    pub fn spec(&self) -> Option<ModelSpec> {
+        match self {
+            CpgCommand::Linear(a) => Some(ModelSpec::Linear {
+                method: a.method.into(),
+            }),
+            CpgCommand::Ijspeert(_) => Some(ModelSpec::IJSPEERT),
+            CpgCommand::Demo => None,
         }
     }
 }
 
-fn layer_of(args: &CpgArgs) -> CliResult<TransitionLayer<f64>> {
+/// The model of `shoal cpg linear`: `--method` (a [`LinearMethod`]) with
+/// the gains given.
+fn linear_model(a: &LinearArgs) -> Model {
+    LinearMethod::from(a.method).model(Gains {
+        alpha: a.alpha,
+        beta: a.beta,
+        mu: a.mu,
+    })
+}
+
+/// The model of `shoal cpg ijspeert`: RK4 (its only [`RkMethod`]) with the
+/// constants given.
+fn ijspeert_model(a: &IjspeertArgs) -> CliResult<Model> {
+    let d = IjspeertParams::<f64>::default();
+    let p = IjspeertParams {
+        a_r: a.a_r.unwrap_or(d.a_r),
+        a_x: a.a_x.unwrap_or(d.a_x),
+        w: a.coupling.unwrap_or(d.w),
+    };
+    p.validate().map_err(usage)?;
+    Ok(RkMethod::Rk4.model(p))
+}
+
+fn layer_of(args: &RunArgs) -> CliResult<TransitionLayer<f64>> {
     let table = match &args.speed_table {
-        Some(p) => SpeedTable::load(p).map_err(core)?,
+        Some(p) => SpeedTable::load(p)?,
         None => SpeedTable::thesis(),
     };
     Ok(TransitionLayer::new(table))
 }
 
-fn single_command(args: &CpgArgs, layer: &TransitionLayer<f64>) -> CliResult<DynCommand> {
+/// Whether the single command needs the transition layer (speed table or
+/// direction controller).
+fn uses_layer(c: &CommandArgs) -> bool {
+    c.amplitudes.is_none() || c.biases.is_none() || c.direction.is_some()
+}
+
+fn single_command(args: &CommandArgs, layer: &TransitionLayer<f64>) -> CliResult<DynCommand> {
+    let freq_arg = args.freq.unwrap_or(1.0);
     let n = args
         .amplitudes
         .as_ref()
@@ -176,7 +214,7 @@ fn single_command(args: &CpgArgs, layer: &TransitionLayer<f64>) -> CliResult<Dyn
         .or(args.biases.as_ref().map(|b| b.len() + 1))
         .unwrap_or(3);
     if n < 2 {
-        return Err(core(shoal_cpg::CpgError::TooFewJoints(n)));
+        return Err(usage(shoal_cpg::CpgError::TooFewJoints(n)));
     }
     let needs_layer = args.amplitudes.is_none() || args.biases.is_none();
     if n != 3 && (needs_layer || args.direction.is_some()) {
@@ -184,13 +222,18 @@ fn single_command(args: &CpgArgs, layer: &TransitionLayer<f64>) -> CliResult<Dyn
             "with {n} joints give --amplitudes, --biases and --offsets (the transition layer drives 3 joints)"
         )));
     }
+    if !uses_layer(args) && args.clamp {
+        return Err(CliError::Usage(
+            "--clamp applies only to a command the transition layer builds (without --amplitudes or --biases, or with --direction)".into(),
+        ));
+    }
     let x = args.direction.unwrap_or(0.0);
     let (freq, table_cmd) = if needs_layer || args.direction.is_some() {
         let (c, clamp) = if args.clamp {
-            layer.command_clamped(args.freq, x).map_err(core)?
+            layer.command_clamped(freq_arg, x).map_err(usage)?
         } else if needs_layer {
             (
-                layer.command(args.freq, x).map_err(core)?,
+                layer.command(freq_arg, x).map_err(usage)?,
                 Default::default(),
             )
         } else {
@@ -201,19 +244,19 @@ fn single_command(args: &CpgArgs, layer: &TransitionLayer<f64>) -> CliResult<Dyn
                     "--direction {x} is outside [-{m}, {m}] rad (use --clamp to clamp it)"
                 )));
             }
-            let c = shoal_cpg::Command::new(args.freq.max(0.0), [0.0; 3], [x, x, 0.0], &[0.0, 0.0])
-                .map_err(core)?;
+            let c = shoal_cpg::Command::new(freq_arg.max(0.0), [0.0; 3], [x, x, 0.0], &[0.0, 0.0])
+                .map_err(usage)?;
             (c, Default::default())
         };
         report_clamp(0.0, &clamp);
         let f = if clamp.freq.is_some() {
             c.freq()
         } else {
-            args.freq
+            freq_arg
         };
         (f, Some(c))
     } else {
-        (args.freq, None)
+        (freq_arg, None)
     };
     let from_table = |f: fn(&shoal_cpg::Command<f64, 3>) -> Vec<f64>| {
         table_cmd.as_ref().map(f).unwrap_or_default()
@@ -226,12 +269,15 @@ fn single_command(args: &CpgArgs, layer: &TransitionLayer<f64>) -> CliResult<Dyn
         .biases
         .clone()
         .unwrap_or_else(|| from_table(|c| vec![c.bias(0, 1), c.bias(0, 2)]));
-    let offsets = match &args.offsets {
-        Some(o) => o.clone(),
-        None if n == 3 => from_table(|c| c.offsets().to_vec()),
-        None => vec![0.0; n],
+    // Without --offsets: from the direction controller when the layer built
+    // the command, else 0 (a full command without offsets used to fail
+    // with "offsets: expected 3 values, got 0").
+    let offsets = match (&args.offsets, &table_cmd) {
+        (Some(o), _) => o.clone(),
+        (None, Some(c)) => c.offsets().to_vec(),
+        (None, None) => vec![0.0; n],
     };
-    DynCommand::new(freq, amplitudes, offsets, biases).map_err(core)
+    DynCommand::new(freq, amplitudes, offsets, biases).map_err(usage)
 }
 
 fn report_clamp(t: f64, clamp: &shoal_cpg::Clamp<f64>) {
@@ -247,22 +293,31 @@ fn report_clamp(t: f64, clamp: &shoal_cpg::Clamp<f64>) {
 
 /// Runs `shoal cpg`.
 pub fn run(args: CpgArgs) -> CliResult {
-    if args.demo {
-        return default_demo();
+    match &args.model {
+        CpgCommand::Demo => default_demo(),
+        CpgCommand::Linear(a) => simulate_and_write(&linear_model(a), &a.run),
+        CpgCommand::Ijspeert(a) => simulate_and_write(&ijspeert_model(a)?, &a.run),
     }
-    let model = model_of(&args)?;
-    let layer = layer_of(&args)?;
+}
+
+fn simulate_and_write(model: &Model, args: &RunArgs) -> CliResult {
+    if args.schedule.is_none() && args.speed_table.is_some() && !uses_layer(&args.command) {
+        return Err(CliError::Usage(
+            "--speed-table is not read: --amplitudes and --biases are given and there is no --direction or --schedule".into(),
+        ));
+    }
+    let layer = layer_of(args)?;
     let schedule = match &args.schedule {
         Some(path) => {
-            let s = Schedule::load(path, &layer).map_err(core)?;
+            let s = Schedule::load(path, &layer)?;
             for e in s.entries() {
                 report_clamp(e.t, &e.clamp);
             }
             s
         }
-        None => Schedule::constant(single_command(&args, &layer)?).map_err(core)?,
+        None => Schedule::constant(single_command(&args.command, &layer)?).map_err(usage)?,
     };
-    let sim = dynamic::simulate(&model, &schedule, args.duration, args.dt).map_err(core)?;
+    let sim = dynamic::simulate(model, &schedule, args.duration, args.dt).map_err(usage)?;
     match &args.output {
         Some(path) => {
             let file = std::fs::File::create(path)
@@ -319,10 +374,10 @@ pub fn default_demo() -> CliResult {
         }};
     }
     let layer = TransitionLayer::<f64>::default();
-    let schedule = Schedule::fig_3_5(&layer).map_err(core)?;
+    let schedule = Schedule::fig_3_5(&layer)?;
     let dt = 1e-3;
     let entries = schedule.entries();
-    let mut cpg = dynamic::new_dyn(&Model::linear(), &entries[0].command).map_err(core)?;
+    let mut cpg = dynamic::new_dyn(&Model::from(ModelSpec::LINEAR), &entries[0].command)?;
     say!("shoal: the locomotion controller of one robotic fish (thesis ch. 3)");
     say!(
         "Fig. 3.5 sequence: transition layer -> linear CPG (exact stepper, dt = 1 ms), zero initial state"
@@ -349,10 +404,10 @@ pub fn default_demo() -> CliResult {
     for (k, (t0, nu, x, name)) in Schedule::FIG_3_5.iter().enumerate() {
         let cmd = &entries[k].command;
         if k > 0 {
-            cpg.set_command(cmd).map_err(core)?;
+            cpg.set_command(cmd)?;
         }
         for s in 0..steps_per_segment {
-            cpg.step(dt).map_err(core)?;
+            cpg.step(dt)?;
             let th = cpg.theta();
             let rate = cpg.theta_dot();
             for i in 0..3 {
@@ -396,7 +451,7 @@ pub fn default_demo() -> CliResult {
     );
     say!();
     say!(
-        "More: shoal cpg --help (CSV for any command or schedule), docs/cpg.md, python/examples/fig3_*.py"
+        "More: shoal cpg linear --help (CSV for any command or schedule), docs/cpg.md, python/examples/fig3_*.py"
     );
     write_stdout(out.as_bytes())
 }

@@ -1,11 +1,13 @@
 //! `shoal formation`: antiphase synchronization of a fish formation
 //! (thesis ch. 4, eqs. 4.2-4.8).
 //!
-//! Simulates `theta_i' = omega + gamma sum_{j in N_i} sin(theta_i - theta_j)`
-//! on a diamond formation (`--diamond 2,3,4,3,2`, neighbour rule of section
-//! 4.2.1) or on any directed graph (`--graph FILE`), prints the convergence
-//! summary (text or `--json`) and writes CSV of the phases and of the
-//! neighbour phase differences. Labels are 1-based as in section 4.2.2.
+//! One subcommand per mode (`neighbors`, `spectrum`, `simulate`,
+//! `monte-carlo`), each on a diamond formation (`--diamond 2,3,4,3,2`,
+//! neighbour rule of section 4.2.1) or any directed graph (`--graph FILE`).
+//! `simulate` integrates `theta_i' = omega + gamma sum_{j in N_i}
+//! sin(theta_i - theta_j)`, prints the convergence summary (text or
+//! `--json`) and writes CSV of the phases and of the neighbour phase
+//! differences. Labels are 1-based as in section 4.2.2.
 
 use std::fmt::Write as _;
 use std::path::PathBuf;
@@ -21,40 +23,63 @@ use shoal_formation::{FormationError, rng, spectrum};
 
 use super::{CliError, CliResult};
 
-/// Arguments of `shoal formation`.
+/// Arguments of `shoal formation`: the mode is the subcommand.
 #[derive(Debug, clap::Args)]
-#[command(group(
-    // The options of a simulation run, which --neighbors and --spectrum
-    // (print and exit) do not read.
-    clap::ArgGroup::new("simulation").multiple(true).args([
-        "duration", "dt", "omega", "gamma", "seed", "tol", "sample", "adaptive", "parallel",
-        "monte_carlo", "csv_phases", "csv_diffs",
-    ])
-))]
 pub struct FormationArgs {
+    /// What to compute.
+    #[command(subcommand)]
+    pub mode: FormationCommand,
+}
+
+/// The subcommands of `shoal formation`.
+#[derive(Debug, clap::Subcommand)]
+pub enum FormationCommand {
+    /// Print the neighbour lists N_i (1-based, label order; section 4.2.1).
+    Neighbors(InfoArgs),
+    /// Print the Laplacian spectrum (Theorem 4.2.4).
+    Spectrum(InfoArgs),
+    /// Simulate eqs. (4.2)-(4.5) from random initial phases: convergence
+    /// summary (text or --json), CSV of phases and phase differences.
+    Simulate(SimulateArgs),
+    /// Monte Carlo over random initial phases (Theorem 4.2.5; RK4): the
+    /// fraction that reaches antiphase and the mean sync time.
+    MonteCarlo(MonteCarloArgs),
+}
+
+/// The formation: a diamond or a graph file (exactly one).
+#[derive(Debug, clap::Args)]
+#[group(id = "formation_graph", required = true, multiple = false)]
+pub struct GraphArgs {
     /// Diamond formation: column lengths front to back, e.g. 2,3,4,3,2 (Fig. 4.3).
-    #[arg(long, value_delimiter = ',', conflicts_with = "graph")]
+    #[arg(long, value_delimiter = ',')]
     pub diamond: Option<Vec<usize>>,
     /// Graph file instead of a diamond: lines "i j" (1-based) for a directed
     /// edge (i, j), i.e. fish j listens to fish i; "n N" sets the number of
     /// fish; '#' starts a comment.
     #[arg(long)]
     pub graph: Option<PathBuf>,
-    /// Print the neighbour lists N_i (1-based, label order) and exit.
-    #[arg(long, conflicts_with_all = ["spectrum", "simulation"])]
-    pub neighbors: bool,
-    /// Print the Laplacian spectrum and exit.
-    #[arg(long, conflicts_with = "simulation")]
-    pub spectrum: bool,
+}
+
+/// `shoal formation neighbors|spectrum`.
+#[derive(Debug, clap::Args)]
+pub struct InfoArgs {
+    /// The formation.
+    #[command(flatten)]
+    pub formation: GraphArgs,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The phase dynamics and run length, shared by `simulate` and `monte-carlo`.
+#[derive(Debug, clap::Args)]
+pub struct DynamicsArgs {
     /// Simulated time in seconds.
-    #[arg(long, default_value_t = 200.0)]
+    #[arg(long, default_value_t = 200.0, allow_negative_numbers = true)]
     pub duration: f64,
     /// RK4 step (or first step of --adaptive).
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub dt: f64,
-    /// Common frequency omega (rad/s); 0 is eq. (4.5).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
-    pub omega: f64,
     /// Coupling gain gamma (> 0); eq. (4.3) is 1.
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub gamma: f64,
@@ -62,21 +87,31 @@ pub struct FormationArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Tolerance of the sync time on max |dtheta mod 2 pi - pi|.
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     pub tol: f64,
+    /// Worker threads (1: serial; results are identical for every count).
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
+/// `shoal formation simulate`.
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// The formation.
+    #[command(flatten)]
+    pub formation: GraphArgs,
+    /// Dynamics and run length.
+    #[command(flatten)]
+    pub dynamics: DynamicsArgs,
+    /// Common frequency omega (rad/s); 0 is eq. (4.5).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub omega: f64,
     /// Recording interval of the CSV and of the sync time (s).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub sample: f64,
     /// Adaptive Dormand-Prince 5(4) instead of RK4, with this tolerance.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub adaptive: Option<f64>,
-    /// Use all cores (identical results).
-    #[arg(long)]
-    pub parallel: bool,
-    /// Monte Carlo over this many random initial conditions (Theorem 4.2.5;
-    /// RK4, no CSV).
-    #[arg(long, conflicts_with_all = ["sample", "adaptive", "csv_phases", "csv_diffs"])]
-    pub monte_carlo: Option<usize>,
     /// Write the phases (time, theta_1..theta_n) as CSV.
     #[arg(long)]
     pub csv_phases: Option<PathBuf>,
@@ -88,8 +123,28 @@ pub struct FormationArgs {
     pub json: bool,
 }
 
-fn core(e: FormationError) -> CliError {
-    CliError::Core(e.to_string())
+/// `shoal formation monte-carlo` (in the rotating frame, omega = 0 as
+/// eq. 4.5: a common frequency does not change the phase differences).
+#[derive(Debug, clap::Args)]
+pub struct MonteCarloArgs {
+    /// The formation.
+    #[command(flatten)]
+    pub formation: GraphArgs,
+    /// Dynamics and run length.
+    #[command(flatten)]
+    pub dynamics: DynamicsArgs,
+    /// Number of random initial conditions.
+    #[arg(long)]
+    pub runs: usize,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A formation or setting rejected by shoal-formation (a command-line
+/// value: exit status 2).
+fn usage_of(e: FormationError) -> CliError {
+    CliError::Usage(e.to_string())
 }
 
 fn usage(msg: impl Into<String>) -> CliError {
@@ -134,7 +189,7 @@ pub fn parse_graph(text: &str) -> Result<Graph, CliError> {
     if max_label > n {
         return Err(usage(format!("graph: label {max_label} exceeds n = {n}")));
     }
-    Graph::from_edges(n, &edges).map_err(core)
+    Graph::from_edges(n, &edges).map_err(usage_of)
 }
 
 fn one_based(v: &[usize]) -> Vec<usize> {
@@ -145,97 +200,142 @@ fn fmt_f(x: f64) -> String {
     format!("{x:.12e}")
 }
 
-/// Runs `shoal formation`.
-pub fn run(a: FormationArgs) -> CliResult {
-    let graph = match (&a.diamond, &a.graph) {
-        (Some(cols), None) => Formation::diamond(cols).map_err(core)?.graph(),
+fn load_graph(a: &GraphArgs) -> CliResult<Graph> {
+    match (&a.diamond, &a.graph) {
+        (Some(cols), None) => Ok(Formation::diamond(cols).map_err(usage_of)?.graph()),
         (None, Some(path)) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| CliError::io(path.display().to_string(), e))?;
-            parse_graph(&text)?
+            parse_graph(&text)
         }
-        (None, None) => return Err(usage("give --diamond L1,L2,... or --graph FILE")),
-        (Some(_), Some(_)) => return Err(usage("--diamond and --graph are exclusive")),
-    };
+        // clap's group makes exactly one of them required.
+        _ => Err(usage("give --diamond L1,L2,... or --graph FILE")),
+    }
+}
+
+/// Runs `f` on `threads` worker threads (1: the calling thread, serial).
+fn with_threads<T>(
+    threads: usize,
+    f: impl FnOnce(Parallelism) -> CliResult<T> + Send,
+) -> CliResult<T>
+where
+    T: Send,
+{
+    match threads {
+        0 => Err(usage("--threads must be at least 1")),
+        1 => f(Parallelism::Serial),
+        n => rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| CliError::Core(format!("--threads {n}: {e}")))?
+            .install(|| f(Parallelism::Rayon)),
+    }
+}
+
+fn emit_json(v: &Value) -> CliResult {
+    println!("{}", super::json_line(v)?);
+    Ok(())
+}
+
+/// Runs `shoal formation`.
+pub fn run(a: FormationArgs) -> CliResult {
+    match a.mode {
+        FormationCommand::Neighbors(a) => run_neighbors(&a),
+        FormationCommand::Spectrum(a) => run_spectrum(&a),
+        FormationCommand::Simulate(a) => run_simulate(&a),
+        FormationCommand::MonteCarlo(a) => run_monte_carlo(&a),
+    }
+}
+
+fn run_neighbors(a: &InfoArgs) -> CliResult {
+    let graph = load_graph(&a.formation)?;
     let lists = graph.neighbour_lists();
-    if a.neighbors {
-        if a.json {
-            let v: Vec<Vec<usize>> = lists.iter().map(|l| one_based(l)).collect();
-            println!("{}", json!({ "neighbors": v }));
-        } else {
-            for (i, l) in lists.iter().enumerate() {
-                let s: Vec<String> = l.iter().map(|j| (j + 1).to_string()).collect();
-                println!("{}: {}", i + 1, s.join(" "));
-            }
-        }
-        return Ok(());
-    }
-    if a.spectrum {
-        let spec = spectrum::laplacian_spectrum(&graph).map_err(core)?;
-        if a.json {
-            let v: Vec<Value> = spec.iter().map(|z| json!([z.re, z.im])).collect();
-            println!("{}", json!({ "laplacian_eigenvalues": v }));
-        } else {
-            for z in &spec {
-                println!("{} {}", fmt_f(z.re), fmt_f(z.im));
-            }
-        }
-        return Ok(());
-    }
-    let model = PhaseModel::new(graph.clone(), a.omega, a.gamma).map_err(core)?;
-    let par = if a.parallel {
-        Parallelism::Rayon
+    if a.json {
+        let v: Vec<Vec<usize>> = lists.iter().map(|l| one_based(l)).collect();
+        emit_json(&json!({ "neighbors": v }))?;
     } else {
-        Parallelism::Serial
-    };
-    if let Some(runs) = a.monte_carlo {
+        for (i, l) in lists.iter().enumerate() {
+            let s: Vec<String> = l.iter().map(|j| (j + 1).to_string()).collect();
+            println!("{}: {}", i + 1, s.join(" "));
+        }
+    }
+    Ok(())
+}
+
+fn run_spectrum(a: &InfoArgs) -> CliResult {
+    let graph = load_graph(&a.formation)?;
+    let spec = spectrum::laplacian_spectrum(&graph).map_err(usage_of)?;
+    if a.json {
+        let v: Vec<Value> = spec.iter().map(|z| json!([z.re, z.im])).collect();
+        emit_json(&json!({ "laplacian_eigenvalues": v }))?;
+    } else {
+        for z in &spec {
+            println!("{} {}", fmt_f(z.re), fmt_f(z.im));
+        }
+    }
+    Ok(())
+}
+
+fn run_monte_carlo(a: &MonteCarloArgs) -> CliResult {
+    let graph = load_graph(&a.formation)?;
+    let d = &a.dynamics;
+    let model = PhaseModel::new(graph, 0.0, d.gamma).map_err(usage_of)?;
+    let runs = a.runs;
+    let r = with_threads(d.threads, |par| {
         let o = MonteCarloOptions {
             runs,
-            seed: a.seed,
-            t_end: a.duration,
-            dt: a.dt,
-            tol: a.tol,
-            parallel: a.parallel,
+            seed: d.seed,
+            t_end: d.duration,
+            dt: d.dt,
+            tol: d.tol,
+            parallel: par == Parallelism::Rayon,
         };
-        let r = analysis::monte_carlo(&model, &o).map_err(core)?;
-        let times: Vec<f64> = r.sync_times.iter().flatten().copied().collect();
-        let mean_sync = if times.is_empty() {
-            None
-        } else {
-            Some(times.iter().sum::<f64>() / times.len() as f64)
-        };
-        if a.json {
-            println!(
-                "{}",
-                json!({"runs": runs, "converged": r.converged, "fraction": r.fraction,
-                       "mean_sync_time": mean_sync, "tolerance": a.tol, "duration": a.duration, "seed": a.seed})
-            );
-        } else {
-            println!(
-                "runs {runs}, reached antiphase {} ({:.4}), mean sync time {:?}",
-                r.converged, r.fraction, mean_sync
-            );
-        }
-        return Ok(());
+        analysis::monte_carlo(&model, &o).map_err(usage_of)
+    })?;
+    let times: Vec<f64> = r.sync_times.iter().flatten().copied().collect();
+    let mean_sync = if times.is_empty() {
+        None
+    } else {
+        Some(times.iter().sum::<f64>() / times.len() as f64)
+    };
+    if a.json {
+        emit_json(
+            &json!({"runs": runs, "converged": r.converged, "fraction": r.fraction,
+               "mean_sync_time": mean_sync, "tolerance": d.tol, "duration": d.duration, "seed": d.seed}),
+        )?;
+    } else {
+        println!(
+            "runs {runs}, reached antiphase {} ({:.4}), mean sync time {:?}",
+            r.converged, r.fraction, mean_sync
+        );
     }
-    let th0 = rng::initial_phases(a.seed, 0, graph.len());
+    Ok(())
+}
+
+fn run_simulate(a: &SimulateArgs) -> CliResult {
+    let graph = load_graph(&a.formation)?;
+    let d = &a.dynamics;
+    let model = PhaseModel::new(graph.clone(), a.omega, d.gamma).map_err(usage_of)?;
+    let th0 = rng::initial_phases(d.seed, 0, graph.len());
     let integrator = match a.adaptive {
         Some(tol) => Integrator::DormandPrince(DopriOptions {
             rtol: tol,
             atol: tol,
-            h_init: a.dt,
+            h_init: d.dt,
             ..DopriOptions::default()
         }),
-        None => Integrator::Rk4 { dt: a.dt },
+        None => Integrator::Rk4 { dt: d.dt },
     };
-    let o = SimOptions {
-        t_end: a.duration,
-        sample_interval: a.sample,
-        integrator,
-        parallelism: par,
-    };
-    let traj = simulate(&model, &th0, &o).map_err(core)?;
-    let sum = analysis::summarize(&graph, &traj, a.tol).map_err(core)?;
+    let traj = with_threads(d.threads, |parallelism| {
+        let o = SimOptions {
+            t_end: d.duration,
+            sample_interval: a.sample,
+            integrator,
+            parallelism,
+        };
+        simulate(&model, &th0, &o).map_err(usage_of)
+    })?;
+    let sum = analysis::summarize(&graph, &traj, d.tol).map_err(usage_of)?;
     if let Some(path) = &a.csv_phases {
         let mut s = String::from("t");
         for i in 0..graph.len() {
@@ -252,7 +352,7 @@ pub fn run(a: FormationArgs) -> CliResult {
         std::fs::write(path, s).map_err(|e| CliError::io(path.display().to_string(), e))?;
     }
     if let Some(path) = &a.csv_diffs {
-        let edges = analysis::pair_differences(&graph, &th0).map_err(core)?;
+        let edges = analysis::pair_differences(&graph, &th0).map_err(usage_of)?;
         let mut s = String::from("t");
         for e in &edges {
             let _ = write!(s, ",d_{}_{}", e.i + 1, e.j + 1);
@@ -260,7 +360,7 @@ pub fn run(a: FormationArgs) -> CliResult {
         s.push('\n');
         for k in 0..traj.len() {
             let _ = write!(s, "{}", traj.times[k]);
-            for e in analysis::pair_differences(&graph, traj.sample(k)).map_err(core)? {
+            for e in analysis::pair_differences(&graph, traj.sample(k)).map_err(usage_of)? {
                 let _ = write!(s, ",{}", e.diff);
             }
             s.push('\n');
@@ -271,11 +371,9 @@ pub fn run(a: FormationArgs) -> CliResult {
     // The spectrum is informative only; a graph too large for it still runs.
     let rate = spectrum::laplacian_spectrum(&graph)
         .ok()
-        .and_then(|s| spectrum::slowest_rate(&s, a.gamma));
+        .and_then(|s| spectrum::slowest_rate(&s, d.gamma));
     if a.json {
-        println!(
-            "{}",
-            json!({
+        emit_json(&json!({
                 "n": graph.len(),
                 "edges": graph.edge_count(),
                 "spanning_tree": sum.spanning_tree,
@@ -283,16 +381,15 @@ pub fn run(a: FormationArgs) -> CliResult {
                 "connected": graph.is_connected(),
                 "antiphase_set_nonempty": sum.antiphase_set_nonempty,
                 "duration": traj.times.last().copied().unwrap_or(0.0),
-                "seed": a.seed,
+                "seed": d.seed,
                 "omega": a.omega,
-                "gamma": a.gamma,
+                "gamma": d.gamma,
                 "max_antiphase_error": sum.max_antiphase_error,
                 "sync_time": sum.sync_time,
-                "tolerance": a.tol,
+                "tolerance": d.tol,
                 "antiphase_order": sum.antiphase_order,
                 "slowest_rate": rate,
-            })
-        );
+        }))?;
     } else {
         println!(
             "fish {}, edges {}, spanning tree {} (root set {:?})",
@@ -308,8 +405,8 @@ pub fn run(a: FormationArgs) -> CliResult {
             sum.max_antiphase_error
         );
         match sum.sync_time {
-            Some(t) => println!("synchronized within {} at t = {t}", a.tol),
-            None => println!("not synchronized within {}", a.tol),
+            Some(t) => println!("synchronized within {} at t = {t}", d.tol),
+            None => println!("not synchronized within {}", d.tol),
         }
         if let Some(r) = rate {
             println!("slowest linear rate gamma * min Re lambda(L): {r:.6}");

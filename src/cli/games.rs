@@ -21,11 +21,13 @@ pub enum GamesCommand {
     // Chapter 5 subcommands go here.
     /// The exact stage-game payoff matrix of reactive strategies (eq. 5.7).
     StageMatrix(games_ch5::StageMatrixArgs),
-    /// Rest points of the replicator dynamics with ESS / ES-set classes (ch. 5.2).
+    /// Rest points of the replicator dynamics with ESS / ES-set classes (ch. 5.2):
+    /// of the stage game or of any matrix.
     Equilibria(games_ch5::EquilibriaArgs),
     /// Table 5.1: k sweep with bisected bifurcation values.
     Table(games_ch5::TableArgs),
-    /// A replicator-dynamics trajectory (eq. 5.8) as CSV.
+    /// A replicator-dynamics trajectory (eq. 5.8) as CSV: of the stage game or
+    /// of any matrix.
     Replicator(games_ch5::ReplicatorArgs),
     /// The Fermi process with co-evolving k (Fig. 5.3 sweep), CSV or JSON.
     Fermi(games_ch5::FermiArgs),
@@ -33,8 +35,9 @@ pub enum GamesCommand {
     /// One evolution (or R runs) of the obstacle-removal game (ch. 6): means,
     /// per-task records to CSV.
     Obstacle(games_obstacle::ObstacleArgs),
-    /// A sweep of the obstacle game over N x lambda x T/N (ch. 6.4.2), in
-    /// parallel, with a progress bar; CSV/JSON out.
+    /// A sweep of the obstacle game: the thesis's grid N x lambda x T/N
+    /// (ch. 6.4.2) or the experimental setting (Table 6.3), in parallel, with
+    /// a progress bar; CSV/JSON out.
     Sweep(games_obstacle::SweepArgs),
     /// Fit the threshold T of each obstacle to success rates (Table 6.2).
     Fit(games_obstacle::FitArgs),

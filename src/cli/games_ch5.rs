@@ -15,8 +15,10 @@ use shoal_games::replicator::{self, Replicator, RestSet};
 
 use super::{CliError, CliResult};
 
-fn core(e: GamesError) -> CliError {
-    CliError::Core(e.to_string())
+/// A game or setting rejected by shoal-games: a command-line value (exit
+/// status 2).
+fn bad_value(e: GamesError) -> CliError {
+    CliError::Usage(e.to_string())
 }
 
 fn parse_f64_list(option: &str, text: &str) -> CliResult<Vec<f64>> {
@@ -45,10 +47,10 @@ fn emit(output: &Option<PathBuf>, text: &str) -> CliResult {
 #[derive(Debug, Clone, clap::Args)]
 pub struct StageOptions {
     /// Benefit b of the base game (5.1), b > c > 0.
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 1.5, allow_negative_numbers = true)]
     pub b: f64,
     /// Cost c of the base game (5.1).
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     pub c: f64,
     /// Rounds m of the base game per stage game.
     #[arg(long, default_value_t = 5)]
@@ -61,8 +63,8 @@ pub struct StageOptions {
 
 impl StageOptions {
     fn game(&self) -> CliResult<StageGame> {
-        let s = parse_strategies(&self.strategies).map_err(core)?;
-        StageGame::new(&s, self.b, self.c, self.m).map_err(core)
+        let s = parse_strategies(&self.strategies).map_err(bad_value)?;
+        StageGame::new(&s, self.b, self.c, self.m).map_err(bad_value)
     }
 }
 
@@ -77,7 +79,7 @@ pub struct StageMatrixArgs {
     #[command(flatten)]
     pub stage: StageOptions,
     /// Cooperation coefficient k > 0.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub k: f64,
     /// Print `{"matrix": [[...], ...]}` instead of CSV.
     #[arg(long)]
@@ -90,7 +92,7 @@ pub struct StageMatrixArgs {
 /// `shoal games stage-matrix`: the exact stage payoff matrix (eq. 5.7).
 pub fn run_stage_matrix(a: StageMatrixArgs) -> CliResult {
     let g = a.stage.game()?;
-    let m = g.matrix(a.k).map_err(core)?;
+    let m = g.matrix(a.k).map_err(bad_value)?;
     let labels = names(g.strategies());
     if a.json {
         let mut v = json!({ "matrix": m.to_rows() });
@@ -98,7 +100,7 @@ pub fn run_stage_matrix(a: StageMatrixArgs) -> CliResult {
             v["ncc"] = json!(g.ncc().to_rows());
             v["strategies"] = json!(labels);
         }
-        println!("{v}");
+        println!("{}", super::json_line(&v)?);
         return Ok(());
     }
     let mut s = format!("strategy,{}\n", labels.join(","));
@@ -115,20 +117,75 @@ pub fn run_stage_matrix(a: StageMatrixArgs) -> CliResult {
     emit(&None, &s)
 }
 
-/// Arguments of `shoal games equilibria`.
+/// The game of `equilibria` and `replicator`: the stage game at a k, or a
+/// general payoff matrix.
 #[derive(Debug, clap::Args)]
-pub struct EquilibriaArgs {
+pub struct StageGameK {
     /// The stage game.
     #[command(flatten)]
     pub stage: StageOptions,
     /// Cooperation coefficient k > 0.
-    #[arg(long, default_value_t = 0.45)]
+    #[arg(long, default_value_t = 0.45, allow_negative_numbers = true)]
     pub k: f64,
-    /// A general square payoff matrix instead of the stage game: rows
-    /// separated by `;`, entries by `,` (e.g. `0,-1,1;1,0,-1;-1,1,0`);
-    /// excludes the stage-game options.
-    #[arg(long, conflicts_with_all = ["b", "c", "m", "strategies", "k"])]
-    pub matrix: Option<String>,
+}
+
+/// A general square payoff matrix.
+#[derive(Debug, clap::Args)]
+pub struct MatrixGame {
+    /// Rows separated by `;`, entries by `,` (e.g. `0,-1,1;1,0,-1;-1,1,0`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub matrix: String,
+}
+
+impl StageGameK {
+    fn matrix(&self) -> CliResult<(Matrix, Vec<String>)> {
+        let g = self.stage.game()?;
+        Ok((g.matrix(self.k).map_err(bad_value)?, names(g.strategies())))
+    }
+}
+
+impl MatrixGame {
+    fn matrix(&self) -> CliResult<(Matrix, Vec<String>)> {
+        let m = parse_matrix(&self.matrix)?;
+        let l = (1..=m.rows()).map(|i| format!("s{i}")).collect();
+        Ok((m, l))
+    }
+}
+
+/// Arguments of `shoal games equilibria`: the game is the subcommand.
+#[derive(Debug, clap::Args)]
+pub struct EquilibriaArgs {
+    /// The game.
+    #[command(subcommand)]
+    pub game: EquilibriaCommand,
+}
+
+/// The games of `shoal games equilibria`.
+#[derive(Debug, clap::Subcommand)]
+pub enum EquilibriaCommand {
+    /// The stage game of reactive strategies (eq. 5.7) at a k.
+    Stage(EquilibriaStageArgs),
+    /// A general square payoff matrix.
+    Matrix(EquilibriaMatrixArgs),
+}
+
+/// `shoal games equilibria stage`.
+#[derive(Debug, clap::Args)]
+pub struct EquilibriaStageArgs {
+    /// The stage game and k.
+    #[command(flatten)]
+    pub game: StageGameK,
+    /// Print JSON instead of a text table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `shoal games equilibria matrix`.
+#[derive(Debug, clap::Args)]
+pub struct EquilibriaMatrixArgs {
+    /// The payoff matrix.
+    #[command(flatten)]
+    pub game: MatrixGame,
     /// Print JSON instead of a text table.
     #[arg(long)]
     pub json: bool,
@@ -139,7 +196,7 @@ fn parse_matrix(text: &str) -> CliResult<Matrix> {
         .split(';')
         .map(|r| parse_f64_list("--matrix", r))
         .collect::<CliResult<_>>()?;
-    Matrix::square_from_rows(&rows).map_err(core)
+    Matrix::square_from_rows(&rows).map_err(bad_value)
 }
 
 fn rest_json(r: &RestSet, labels: &[String]) -> Value {
@@ -182,24 +239,17 @@ fn rest_text(r: &RestSet, labels: &[String]) -> String {
 /// `shoal games equilibria`: every rest point and continuum of (5.8) with
 /// its ESS / ES-set classification.
 pub fn run_equilibria(a: EquilibriaArgs) -> CliResult {
-    let (mat, labels) = match &a.matrix {
-        Some(t) => {
-            let m = parse_matrix(t)?;
-            let l = (1..=m.rows()).map(|i| format!("s{i}")).collect();
-            (m, l)
-        }
-        None => {
-            let g = a.stage.game()?;
-            (g.matrix(a.k).map_err(core)?, names(g.strategies()))
-        }
+    let ((mat, labels), json) = match &a.game {
+        EquilibriaCommand::Stage(g) => (g.game.matrix()?, g.json),
+        EquilibriaCommand::Matrix(g) => (g.game.matrix()?, g.json),
     };
-    let sets = replicator::rest_points(&mat).map_err(core)?;
-    if a.json {
+    let sets = replicator::rest_points(&mat).map_err(bad_value)?;
+    if json {
         let v = json!({
             "strategies": labels,
             "rest_points": sets.iter().map(|r| rest_json(r, &labels)).collect::<Vec<_>>(),
         });
-        println!("{v}");
+        println!("{}", super::json_line(&v)?);
     } else {
         let mut s = String::new();
         for r in &sets {
@@ -218,10 +268,10 @@ pub struct TableArgs {
     #[command(flatten)]
     pub stage: StageOptions,
     /// Lower end of the k sweep.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub k_min: f64,
     /// Upper end of the k sweep.
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, default_value_t = 2.5, allow_negative_numbers = true)]
     pub k_max: f64,
     /// Grid points of the sweep (bifurcations are then bisected).
     #[arg(long, default_value_t = 200)]
@@ -235,7 +285,7 @@ pub struct TableArgs {
 pub fn run_table(a: TableArgs) -> CliResult {
     let g = a.stage.game()?;
     let labels = names(g.strategies());
-    let t = replicator::bifurcation_table(&g, a.k_min, a.k_max, a.grid).map_err(core)?;
+    let t = replicator::bifurcation_table(&g, a.k_min, a.k_max, a.grid).map_err(bad_value)?;
     if a.json {
         let rows: Vec<Value> = t
             .rows
@@ -247,10 +297,8 @@ pub fn run_table(a: TableArgs) -> CliResult {
                 })
             })
             .collect();
-        println!(
-            "{}",
-            json!({"bifurcations": t.bifurcations, "bifurcations_raw": t.bifurcations_raw, "rows": rows})
-        );
+        let v = json!({"bifurcations": t.bifurcations, "bifurcations_raw": t.bifurcations_raw, "rows": rows});
+        println!("{}", super::json_line(&v)?);
         return Ok(());
     }
     let mut s = format!("bifurcation values of k: {:?}\n", t.bifurcations);
@@ -272,27 +320,34 @@ pub fn run_table(a: TableArgs) -> CliResult {
     emit(&None, &s)
 }
 
-/// Arguments of `shoal games replicator`.
+/// Arguments of `shoal games replicator`: the game is the subcommand.
 #[derive(Debug, clap::Args)]
 pub struct ReplicatorArgs {
-    /// The stage game.
-    #[command(flatten)]
-    pub stage: StageOptions,
-    /// Cooperation coefficient k > 0.
-    #[arg(long, default_value_t = 0.45)]
-    pub k: f64,
-    /// A general square payoff matrix instead (`a,b;c,d`); excludes the
-    /// stage-game options.
-    #[arg(long, conflicts_with_all = ["b", "c", "m", "strategies", "k"])]
-    pub matrix: Option<String>,
+    /// The game.
+    #[command(subcommand)]
+    pub game: ReplicatorCommand,
+}
+
+/// The games of `shoal games replicator`.
+#[derive(Debug, clap::Subcommand)]
+pub enum ReplicatorCommand {
+    /// The stage game of reactive strategies (eq. 5.7) at a k.
+    Stage(ReplicatorStageArgs),
+    /// A general square payoff matrix.
+    Matrix(ReplicatorMatrixArgs),
+}
+
+/// The trajectory settings of `shoal games replicator`.
+#[derive(Debug, clap::Args)]
+pub struct TrajectoryArgs {
     /// Initial state (a point of the simplex), comma separated.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub x0: String,
     /// Final time.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = 50.0, allow_negative_numbers = true)]
     pub t_end: f64,
     /// RK4 step.
-    #[arg(long, default_value_t = 0.01)]
+    #[arg(long, default_value_t = 0.01, allow_negative_numbers = true)]
     pub dt: f64,
     /// Record every n-th step.
     #[arg(long, default_value_t = 10)]
@@ -302,22 +357,39 @@ pub struct ReplicatorArgs {
     pub output: Option<PathBuf>,
 }
 
+/// `shoal games replicator stage`.
+#[derive(Debug, clap::Args)]
+pub struct ReplicatorStageArgs {
+    /// The stage game and k.
+    #[command(flatten)]
+    pub game: StageGameK,
+    /// The trajectory.
+    #[command(flatten)]
+    pub trajectory: TrajectoryArgs,
+}
+
+/// `shoal games replicator matrix`.
+#[derive(Debug, clap::Args)]
+pub struct ReplicatorMatrixArgs {
+    /// The payoff matrix.
+    #[command(flatten)]
+    pub game: MatrixGame,
+    /// The trajectory.
+    #[command(flatten)]
+    pub trajectory: TrajectoryArgs,
+}
+
 /// `shoal games replicator`: a trajectory of (5.8) as CSV `t,x1,...,xn`.
 pub fn run_replicator(a: ReplicatorArgs) -> CliResult {
-    let (mat, labels) = match &a.matrix {
-        Some(t) => {
-            let m = parse_matrix(t)?;
-            let l = (1..=m.rows()).map(|i| format!("s{i}")).collect();
-            (m, l)
-        }
-        None => {
-            let g = a.stage.game()?;
-            (g.matrix(a.k).map_err(core)?, names(g.strategies()))
-        }
+    let ((mat, labels), a) = match &a.game {
+        ReplicatorCommand::Stage(g) => (g.game.matrix()?, &g.trajectory),
+        ReplicatorCommand::Matrix(g) => (g.game.matrix()?, &g.trajectory),
     };
     let x0 = parse_f64_list("--x0", &a.x0)?;
-    let rep = Replicator::new(mat).map_err(core)?;
-    let tr = rep.integrate(&x0, a.t_end, a.dt, a.every).map_err(core)?;
+    let rep = Replicator::new(mat).map_err(bad_value)?;
+    let tr = rep
+        .integrate(&x0, a.t_end, a.dt, a.every)
+        .map_err(bad_value)?;
     let mut s = format!("t,{}\n", labels.join(","));
     for (t, x) in tr.t.iter().zip(&tr.x) {
         let cells: Vec<String> = x.iter().map(|v| format!("{v}")).collect();
@@ -334,7 +406,7 @@ pub struct FermiArgs {
     pub stage: StageOptions,
     /// Learning coefficients eta, comma separated (default: 1.0 to 3.0 in
     /// steps of 0.05, as Fig. 5.3).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub eta: Option<String>,
     /// Runs per eta.
     #[arg(long, default_value_t = 10_000)]
@@ -346,22 +418,22 @@ pub struct FermiArgs {
     #[arg(long, default_value_t = 12)]
     pub population: usize,
     /// Imitation intensity beta of eq. (5.15).
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, default_value_t = 2.0, allow_negative_numbers = true)]
     pub beta: f64,
     /// Initial cooperation coefficient k(0).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub k0: f64,
     /// Lower bound k_min of eq. (5.16).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
     pub k_min: f64,
     /// Upper bound k_max of eq. (5.16).
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 1.5, allow_negative_numbers = true)]
     pub k_max: f64,
     /// Cap on stage games per run (runs end at absorption).
     #[arg(long, default_value_t = 10_000_000)]
     pub max_games: u64,
     /// Run exactly this many stage games instead of until absorption.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "max_games")]
     pub fixed_games: Option<u64>,
     /// Print JSON instead of CSV.
     #[arg(long)]
@@ -369,9 +441,28 @@ pub struct FermiArgs {
     /// Output file (default: stdout).
     #[arg(long, short)]
     pub output: Option<PathBuf>,
-    /// No progress bar.
+    /// No progress bar and no throughput line on stderr.
     #[arg(long)]
     pub quiet: bool,
+    /// Worker threads (default: all cores; results are identical for every count).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Add the wall-clock time (`seconds`) and the thread count (`threads`) to the JSON.
+    #[arg(long)]
+    pub timings: bool,
+}
+
+/// Runs `f` on a pool of `threads` workers (None: rayon's global pool).
+fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> CliResult<T> {
+    match threads {
+        None => Ok(f()),
+        Some(0) => Err(CliError::Usage("--threads must be at least 1".into())),
+        Some(n) => Ok(rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .map_err(|e| CliError::Core(format!("--threads {n}: {e}")))?
+            .install(f)),
+    }
 }
 
 /// `shoal games fermi`: the sweep of Fig. 5.3 (parallel, progress bar).
@@ -413,8 +504,13 @@ pub fn run_fermi(a: FermiArgs) -> CliResult {
     let cancel = AtomicBool::new(false);
     let cb = |n: u64| pb.inc(n);
     let start = std::time::Instant::now();
-    let pts = fermi::fermi_sweep(&g, &base, &etas, a.runs, a.seed, Some(&cb), Some(&cancel))
-        .map_err(core)?;
+    let (pts, threads) = with_threads(a.threads, || {
+        (
+            fermi::fermi_sweep(&g, &base, &etas, a.runs, a.seed, Some(&cb), Some(&cancel)),
+            rayon::current_num_threads(),
+        )
+    })?;
+    let pts = pts.map_err(bad_value)?;
     pb.finish_and_clear();
     let secs = start.elapsed().as_secs_f64();
     let games: u64 = pts.iter().map(|p| p.total_games).sum();
@@ -435,11 +531,15 @@ pub fn run_fermi(a: FermiArgs) -> CliResult {
                 })
             })
             .collect();
-        let v = json!({
-            "runs": a.runs, "seed": a.seed, "stage_games": games, "seconds": secs,
+        let mut v = json!({
+            "runs": a.runs, "seed": a.seed, "stage_games": games,
             "points": points,
         });
-        return emit(&a.output, &format!("{v}\n"));
+        if a.timings {
+            v["seconds"] = json!(secs);
+            v["threads"] = json!(threads);
+        }
+        return emit(&a.output, &format!("{}\n", super::json_line(&v)?));
     }
     let mut s = format!(
         "eta,{},epsilon_k,frac_k_max,mean_k,mean_games,absorbed\n",

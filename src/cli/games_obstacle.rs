@@ -1,4 +1,4 @@
-//! `shoal games obstacle | sweep | fit`: the obstacle-removal game of thesis
+//! `shoal games obstacle | sweep thesis|experiments | fit`: the obstacle-removal game of thesis
 //! chapter 6 (shoal-games `obstacle` module).
 
 use std::path::PathBuf;
@@ -14,8 +14,10 @@ use shoal_games::obstacle::montecarlo::{self, Control, PointResult, SweepResult,
 
 use super::{CliError, CliResult};
 
-fn core(e: GamesError) -> CliError {
-    CliError::Core(e.to_string())
+/// A game or setting rejected by shoal-games: a command-line value (exit
+/// status 2).
+fn bad_value(e: GamesError) -> CliError {
+    CliError::Usage(e.to_string())
 }
 
 fn write_file(path: &PathBuf, text: &str) -> CliResult {
@@ -33,6 +35,21 @@ fn parse_list<T: std::str::FromStr>(option: &str, text: &str) -> CliResult<Vec<T
         .collect()
 }
 
+/// The threshold of `shoal games obstacle`: one of three forms.
+#[derive(Debug, clap::Args)]
+#[group(id = "task_threshold", multiple = false)]
+pub struct ThresholdArgs {
+    /// Threshold T in (0, N]. Default 0.4 N.
+    #[arg(long, allow_negative_numbers = true)]
+    pub threshold: Option<f64>,
+    /// Threshold as a fraction of N, T = f N.
+    #[arg(long, allow_negative_numbers = true)]
+    pub threshold_frac: Option<f64>,
+    /// Changing task: `first_task:T,...`, e.g. `1:1,2001:9,4001:1`.
+    #[arg(long, allow_hyphen_values = true)]
+    pub schedule: Option<String>,
+}
+
 /// Arguments of `shoal games obstacle`: one evolution (section 6.2) or the
 /// means of `--runs` independent ones.
 #[derive(Debug, clap::Args)]
@@ -44,20 +61,14 @@ pub struct ObstacleArgs {
     /// Group size N (>= 2). Default 10.
     #[arg(long)]
     pub fish: Option<usize>,
-    /// Threshold T in (0, N]. Default 0.4 N.
-    #[arg(long, conflicts_with_all = ["threshold_frac", "schedule"])]
-    pub threshold: Option<f64>,
-    /// Threshold as a fraction of N, T = f N.
-    #[arg(long, conflicts_with = "schedule")]
-    pub threshold_frac: Option<f64>,
-    /// Changing task: `first_task:T,...`, e.g. `1:1,2001:9,4001:1`.
-    #[arg(long)]
-    pub schedule: Option<String>,
+    /// The task's threshold (at most one of the three; default 0.4 N).
+    #[command(flatten)]
+    pub task: ThresholdArgs,
     /// Update rate lambda in (0, 1) of eq. (6.4). Default 0.9.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lambda: Option<f64>,
     /// Steepness beta of eq. (6.2).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub beta: f64,
     /// Tasks per evolution.
     #[arg(long, default_value_t = 10_000)]
@@ -69,7 +80,7 @@ pub struct ObstacleArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Initial personality of every fish, or one per fish (comma list).
-    #[arg(long, default_value = "0.5")]
+    #[arg(long, default_value = "0.5", allow_hyphen_values = true)]
     pub initial: String,
     /// Write the per-task records of run 0 (s_i, I_n, n_C, n_B, success,
     /// roles) to this CSV file.
@@ -81,17 +92,20 @@ pub struct ObstacleArgs {
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores; results are identical for every count).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Add the wall-clock time (`wall_seconds`) to the output.
+    #[arg(long)]
+    pub timings: bool,
 }
 
 fn preset_evolution(name: &str) -> CliResult<Evolution> {
     let name = name.trim_start_matches("fig").trim_start_matches('.');
     experiments::fixed_tasks()
-        .map_err(core)?
+        .map_err(bad_value)?
         .into_iter()
-        .chain(experiments::changed_tasks().map_err(core)?)
+        .chain(experiments::changed_tasks().map_err(bad_value)?)
         .find(|c| c.figure == name)
         .map(|c| c.evolution)
         .ok_or_else(|| {
@@ -108,11 +122,11 @@ fn build_evolution(a: &ObstacleArgs) -> CliResult<Evolution> {
         .lambda
         .or(base.as_ref().map(Evolution::lambda))
         .unwrap_or(0.9);
-    let schedule = if let Some(s) = &a.schedule {
-        ThresholdSchedule::parse(s).map_err(core)?
-    } else if let Some(t) = a.threshold {
+    let schedule = if let Some(s) = &a.task.schedule {
+        ThresholdSchedule::parse(s).map_err(bad_value)?
+    } else if let Some(t) = a.task.threshold {
         ThresholdSchedule::constant(t)
-    } else if let Some(f) = a.threshold_frac {
+    } else if let Some(f) = a.task.threshold_frac {
         ThresholdSchedule::constant(f * n as f64)
     } else if let Some(b) = &base {
         let scale = n as f64 / b.n() as f64;
@@ -123,7 +137,7 @@ fn build_evolution(a: &ObstacleArgs) -> CliResult<Evolution> {
                 .map(|&(k, t)| (k, t * scale))
                 .collect(),
         )
-        .map_err(core)?
+        .map_err(bad_value)?
     } else {
         ThresholdSchedule::constant(0.4 * n as f64)
     };
@@ -136,7 +150,7 @@ fn build_evolution(a: &ObstacleArgs) -> CliResult<Evolution> {
         .and_then(|e| e.with_schedule(schedule))
         .and_then(|e| e.with_beta(a.beta))
         .and_then(|e| e.with_initial(initial))
-        .map_err(core)
+        .map_err(bad_value)
 }
 
 fn records_csv(ev: &Evolution, seed: u64, tr: &shoal_games::obstacle::evolution::Trace) -> String {
@@ -196,7 +210,7 @@ pub fn run_obstacle(a: ObstacleArgs) -> CliResult {
             ..Default::default()
         },
     )
-    .map_err(core)?;
+    .map_err(bad_value)?;
     let p = &result.points[0];
     // Run 0 again (the same stream as unit (0, 0)): full records only when
     // asked for, role counts (O(N) memory) always.
@@ -220,8 +234,10 @@ pub fn run_obstacle(a: ObstacleArgs) -> CliResult {
         v["schedule"] = json!(ev.schedule().segments());
         v["initial"] = json!(ev.initial());
         v["role_percent_run0"] = json!(roles);
-        v["wall_seconds"] = json!(result.wall_seconds);
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        if a.timings {
+            v["wall_seconds"] = json!(result.wall_seconds);
+        }
+        println!("{}", super::json_pretty(&v)?);
     } else {
         println!(
             "obstacle game: N={} T={} lambda={} beta={} tasks={} runs={} seed={}",
@@ -239,29 +255,35 @@ pub fn run_obstacle(a: ObstacleArgs) -> CliResult {
                 println!("  {q:<13} {:.6} +- {:.6}", e.mean, e.half_width);
             }
         }
-        println!("  wall {:.3} s", result.wall_seconds);
+        if a.timings {
+            println!("  wall {:.3} s", result.wall_seconds);
+        }
     }
     Ok(())
 }
 
-/// Arguments of `shoal games sweep`: fixed-task evolutions over a grid
-/// N x lambda x T/N (section 6.4.2), or the experimental setting.
+/// Arguments of `shoal games sweep`: the setting is the subcommand.
 #[derive(Debug, clap::Args)]
 pub struct SweepArgs {
-    /// `thesis` (section 6.4.2: 1080 points x 100 runs x 10^4 tasks) or
-    /// `experiments` (the model's Table 6.3: N = 2..5, lambda = 0.9, 100
-    /// tasks, T from Table 6.2, 1000 runs).
-    #[arg(long, default_value = "thesis")]
-    pub preset: String,
-    /// Group sizes, comma-separated (default: the preset's).
-    #[arg(long)]
-    pub fish: Option<String>,
-    /// Update rates, comma-separated.
-    #[arg(long)]
-    pub lambda: Option<String>,
-    /// Thresholds as fractions of N, comma-separated.
-    #[arg(long)]
-    pub threshold_frac: Option<String>,
+    /// The setting.
+    #[command(subcommand)]
+    pub preset: SweepCommand,
+}
+
+/// The settings of `shoal games sweep`.
+#[derive(Debug, clap::Subcommand)]
+pub enum SweepCommand {
+    /// Fixed-task evolutions over a grid N x lambda x T/N (section 6.4.2;
+    /// default 1080 points x 100 runs x 10^4 tasks).
+    Thesis(ThesisSweepArgs),
+    /// The model's Table 6.3: N = 2..5, lambda = 0.9, T from Table 6.2
+    /// (default 100 tasks, 1000 runs).
+    Experiments(ExperimentsSweepArgs),
+}
+
+/// What every sweep reads: runs, tasks, beta, seed, threads, outputs.
+#[derive(Debug, clap::Args)]
+pub struct SweepRunArgs {
     /// Runs per point (default: 100, or 1000 for `experiments`).
     #[arg(long)]
     pub runs: Option<u64>,
@@ -269,26 +291,55 @@ pub struct SweepArgs {
     #[arg(long)]
     pub tasks: Option<u64>,
     /// Steepness beta of eq. (6.2).
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub beta: f64,
     /// Master seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Worker threads (default: all cores).
+    /// Worker threads (default: all cores; results are identical for every count).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Write the records as CSV to this file.
     #[arg(long)]
     pub csv: Option<PathBuf>,
     /// Write the JSON to this file.
-    #[arg(long)]
-    pub json_out: Option<PathBuf>,
-    /// Print the JSON on stdout.
+    #[arg(long, short = 'o')]
+    pub output: Option<PathBuf>,
+    /// Print the JSON on stdout (instead of the text table).
     #[arg(long)]
     pub json: bool,
     /// No progress bar.
     #[arg(long)]
-    pub no_progress: bool,
+    pub quiet: bool,
+    /// Add the wall-clock time (`wall_seconds`) and the thread count
+    /// (`threads`) to the JSON, the CSV's comment line and the text.
+    #[arg(long)]
+    pub timings: bool,
+}
+
+/// `shoal games sweep thesis`.
+#[derive(Debug, clap::Args)]
+pub struct ThesisSweepArgs {
+    /// Group sizes, comma-separated (default: the thesis's).
+    #[arg(long)]
+    pub fish: Option<String>,
+    /// Update rates, comma-separated.
+    #[arg(long, allow_hyphen_values = true)]
+    pub lambda: Option<String>,
+    /// Thresholds as fractions of N, comma-separated.
+    #[arg(long, allow_hyphen_values = true)]
+    pub threshold_frac: Option<String>,
+    /// Runs, tasks, outputs.
+    #[command(flatten)]
+    pub run: SweepRunArgs,
+}
+
+/// `shoal games sweep experiments`.
+#[derive(Debug, clap::Args)]
+pub struct ExperimentsSweepArgs {
+    /// Runs, tasks, outputs.
+    #[command(flatten)]
+    pub run: SweepRunArgs,
 }
 
 fn sweep_with_progress(
@@ -330,29 +381,35 @@ fn sweep_with_progress(
             },
         );
         finished.store(true, Ordering::Relaxed);
-        r.map_err(core)
+        r.map_err(bad_value)
     })
 }
 
 /// `shoal games sweep`.
 pub fn run_sweep(a: SweepArgs) -> CliResult {
-    let experiments_preset = match a.preset.as_str() {
-        "thesis" => false,
-        "experiments" => true,
-        other => {
-            return Err(CliError::Usage(format!(
-                "--preset: unknown preset `{other}` (thesis or experiments)"
-            )));
-        }
+    let (preset, a, grid) = match &a.preset {
+        SweepCommand::Thesis(t) => ("thesis", &t.run, Some(t)),
+        SweepCommand::Experiments(e) => ("experiments", &e.run, None),
     };
-    let (points, runs, cases) = if experiments_preset {
-        if a.fish.is_some() || a.lambda.is_some() || a.threshold_frac.is_some() {
-            return Err(CliError::Usage(
-                "--preset experiments fixes N, lambda and T (Table 6.3); drop --fish/--lambda/--threshold-frac".into(),
-            ));
-        }
-        let t = experiments::fitted_thresholds().map_err(core)?;
-        let cases = experiments::experimental_setting(t).map_err(core)?;
+    let (points, runs, cases) = if let Some(g) = grid {
+        let ns = match &g.fish {
+            Some(s) => parse_list::<usize>("--fish", s)?,
+            None => experiments::SWEEP_N.to_vec(),
+        };
+        let ls = match &g.lambda {
+            Some(s) => parse_list::<f64>("--lambda", s)?,
+            None => experiments::sweep_lambdas(),
+        };
+        let fs = match &g.threshold_frac {
+            Some(s) => parse_list::<f64>("--threshold-frac", s)?,
+            None => experiments::sweep_threshold_fracs(),
+        };
+        let tasks = a.tasks.unwrap_or(experiments::SIM_TASKS);
+        let points = montecarlo::grid(&ns, &ls, &fs, tasks, a.beta).map_err(bad_value)?;
+        (points, a.runs.unwrap_or(experiments::SWEEP_RUNS), None)
+    } else {
+        let t = experiments::fitted_thresholds().map_err(bad_value)?;
+        let cases = experiments::experimental_setting(t).map_err(bad_value)?;
         let tasks = a.tasks.unwrap_or(experiments::EXPERIMENT_TASKS);
         let points = cases
             .iter()
@@ -361,28 +418,16 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
                     .and_then(|e| e.with_beta(a.beta))
             })
             .collect::<Result<Vec<_>, _>>()
-            .map_err(core)?;
+            .map_err(bad_value)?;
         (points, a.runs.unwrap_or(1000), Some(cases))
-    } else {
-        let ns = match &a.fish {
-            Some(s) => parse_list::<usize>("--fish", s)?,
-            None => experiments::SWEEP_N.to_vec(),
-        };
-        let ls = match &a.lambda {
-            Some(s) => parse_list::<f64>("--lambda", s)?,
-            None => experiments::sweep_lambdas(),
-        };
-        let fs = match &a.threshold_frac {
-            Some(s) => parse_list::<f64>("--threshold-frac", s)?,
-            None => experiments::sweep_threshold_fracs(),
-        };
-        let tasks = a.tasks.unwrap_or(experiments::SIM_TASKS);
-        let points = montecarlo::grid(&ns, &ls, &fs, tasks, a.beta).map_err(core)?;
-        (points, a.runs.unwrap_or(experiments::SWEEP_RUNS), None)
     };
-    let result = sweep_with_progress(&points, runs, a.seed, a.threads, !a.no_progress)?;
-    let mut v = serde_json::to_value(&result).unwrap_or(Value::Null);
-    v["preset"] = json!(a.preset);
+    let result = sweep_with_progress(&points, runs, a.seed, a.threads, !a.quiet)?;
+    let mut v = serde_json::to_value(&result)?;
+    if let (false, Some(m)) = (a.timings, v.as_object_mut()) {
+        m.remove("wall_seconds");
+        m.remove("threads");
+    }
+    v["preset"] = json!(preset);
     v["beta"] = json!(a.beta);
     if let Some(cases) = &cases {
         let all: Vec<_> = TABLE_6_3
@@ -397,25 +442,41 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
         }
     }
     if let Some(path) = &a.csv {
-        write_file(path, &result.to_csv())?;
+        let mut csv = result.to_csv();
+        if !a.timings {
+            // The comment line without wall_seconds= and threads= (the
+            // same seed gives the same bytes).
+            let first = csv.find('\n').unwrap_or(csv.len());
+            let line = match csv[..first].find(" wall_seconds=") {
+                Some(k) => csv[..k].to_string(),
+                None => csv[..first].to_string(),
+            };
+            csv.replace_range(..first, &line);
+        }
+        write_file(path, &csv)?;
     }
-    let text = serde_json::to_string_pretty(&v).unwrap_or_default();
-    if let Some(path) = &a.json_out {
+    let text = super::json_pretty(&v)?;
+    if let Some(path) = &a.output {
         write_file(path, &text)?;
     }
     if a.json {
         println!("{text}");
     } else {
-        println!(
-            "sweep ({}): {} points x {} runs = {} tasks in {:.2} s on {} threads ({:.1} M tasks/s)",
-            a.preset,
+        print!(
+            "sweep ({preset}): {} points x {} runs = {} tasks",
             result.points.len(),
             runs,
             result.total_tasks,
-            result.wall_seconds,
-            result.threads,
-            result.total_tasks as f64 / result.wall_seconds / 1e6
         );
+        if a.timings {
+            print!(
+                " in {:.2} s on {} threads ({:.1} M tasks/s)",
+                result.wall_seconds,
+                result.threads,
+                result.total_tasks as f64 / result.wall_seconds / 1e6
+            );
+        }
+        println!();
         println!("     N  lambda      T     n_C/N   mean s     n_B/N  success");
         for p in &result.points {
             println!(
@@ -438,17 +499,22 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
 #[derive(Debug, clap::Args)]
 pub struct FitArgs {
     /// Steepness beta of eq. (6.2), fixed during the fit.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub beta: f64,
     /// Success-rate table laid out as Table 6.1 (header `label,n_C...`, one
     /// row per obstacle, rates as fractions or `57%`); default Table 6.1.
     #[arg(long)]
     pub table: Option<PathBuf>,
     /// Also scan beta: `lo:hi:step` (goodness of fit as a function of beta).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub scan_beta: Option<String>,
-    /// RMSE bound for the "acceptable" beta of the scan.
-    #[arg(long, default_value_t = 1e-3)]
+    /// RMSE bound for the "acceptable" beta of the scan (with --scan-beta).
+    #[arg(
+        long,
+        default_value_t = 1e-3,
+        allow_negative_numbers = true,
+        requires = "scan_beta"
+    )]
     pub rmse_max: f64,
     /// Print JSON.
     #[arg(long)]
@@ -465,14 +531,11 @@ pub fn run_fit(a: FitArgs) -> CliResult {
         Some(path) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| CliError::io(path.display().to_string(), e))?;
-            (
-                fit::parse_table(&text).map_err(core)?,
-                path.display().to_string(),
-            )
+            (fit::parse_table(&text)?, path.display().to_string())
         }
         None => (fit::table_6_1(), "Table 6.1".to_string()),
     };
-    let fits = fit::fit_all(&tables, a.beta).map_err(core)?;
+    let fits = fit::fit_all(&tables, a.beta).map_err(bad_value)?;
     let mut scan = Vec::new();
     let mut min_beta = None;
     if let Some(spec) = &a.scan_beta {
@@ -497,9 +560,9 @@ pub fn run_fit(a: FitArgs) -> CliResult {
         scan = betas
             .iter()
             .copied()
-            .zip(fit::goodness_vs_beta(&tables, &betas).map_err(core)?)
+            .zip(fit::goodness_vs_beta(&tables, &betas).map_err(bad_value)?)
             .collect();
-        min_beta = fit::min_acceptable_beta(&tables, a.rmse_max, lo, hi).map_err(core)?;
+        min_beta = fit::min_acceptable_beta(&tables, a.rmse_max, lo, hi).map_err(bad_value)?;
     }
     if a.json {
         let mut v = json!({
@@ -515,7 +578,7 @@ pub fn run_fit(a: FitArgs) -> CliResult {
             v["rmse_max"] = json!(a.rmse_max);
             v["min_acceptable_beta"] = json!(min_beta);
         }
-        println!("{}", serde_json::to_string_pretty(&v).unwrap_or_default());
+        println!("{}", super::json_pretty(&v)?);
     } else {
         println!("fit of eq. (6.2) at beta = {} to {source}", a.beta);
         println!(

@@ -250,7 +250,12 @@ pub struct MonitorArgs {
     /// Also record the traffic to this MCAP file (finished on SIGINT and
     /// SIGTERM; flushed twice a second, so a hard kill loses less than the
     /// last second).
-    #[arg(long)]
+    #[arg(
+        short = 'o',
+        long = "output",
+        visible_alias = "log",
+        value_name = "FILE"
+    )]
     pub log: Option<String>,
 }
 
@@ -282,17 +287,34 @@ pub struct SimulateArgs {
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
     /// Record to this MCAP file.
-    #[arg(long)]
+    #[arg(
+        short = 'o',
+        long = "output",
+        visible_alias = "log",
+        value_name = "FILE"
+    )]
     pub log: Option<String>,
 }
 
+/// A value given on the command line that the link rejects (a field out
+/// of range, a frame that does not decode): a usage error (exit 2).
 fn core(e: shoal_link::Error) -> CliError {
-    CliError::Core(e.to_string())
+    CliError::Usage(e.to_string())
 }
 
 fn sim_error(e: SimulateError) -> CliError {
     match e {
         SimulateError::Parameter(m) => CliError::Usage(m),
+        SimulateError::Link(
+            e @ (shoal_link::Error::NotFinite { .. }
+            | shoal_link::Error::OutOfRange { .. }
+            | shoal_link::Error::FieldRange { .. }
+            | shoal_link::Error::Parameter(_)),
+        ) => CliError::Usage(e.to_string()),
+        SimulateError::Link(e) => e.into(),
+        // A fish's configuration comes from the options.
+        SimulateError::Fish(e) => CliError::Usage(format!("fish: {e}")),
+        #[allow(unreachable_patterns)]
         e => CliError::Core(e.to_string()),
     }
 }
@@ -480,7 +502,7 @@ fn decode(a: DecodeArgs) -> CliResult {
     let bytes = from_hex(&a.hex).map_err(core)?;
     if !a.stream {
         let p = Packet::decode_wire(&bytes)
-            .map_err(|e| CliError::Core(format!("cannot decode frame: {e}")))?;
+            .map_err(|e| CliError::Usage(format!("cannot decode frame: {e}")))?;
         if a.json {
             println!("{}", packet_to_json(&p));
         } else {
@@ -511,6 +533,7 @@ fn budget(a: BudgetArgs) -> CliResult {
         println!(
             "{}",
             json!({
+                "schema_version": super::SCHEMA_VERSION,
                 "baud": a.baud, "fish": a.fish, "bytes_per_s": b.bytes_per_s,
                 "phase_frame_bytes": b.phase_frame_bytes,
                 "heartbeat_bytes_per_s": b.heartbeat_bytes_per_s,
@@ -691,6 +714,7 @@ fn simulate(a: SimulateArgs) -> CliResult {
     println!(
         "{}",
         json!({
+            "schema_version": super::SCHEMA_VERSION,
             "acked": r.acked, "failed": r.failed, "tries": r.tries,
             "feedback": r.feedback, "phases": r.phases, "gaps": r.gaps,
             "host_decoder_errors": r.host_decoder.errors(),

@@ -66,7 +66,12 @@ pub struct RobotArgs {
     /// Write the robot's MCAP log here: state every tick, link counters,
     /// the body posed from the joint angles, mode changes
     /// (docs/foxglove.md); flushed every 0.5 s, closed on SIGINT/SIGTERM.
-    #[arg(long, value_name = "FILE")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        visible_alias = "log",
+        value_name = "FILE"
+    )]
     pub log: Option<String>,
     /// Live view: serve the same channels over the Foxglove WebSocket
     /// protocol at ADDR (`PORT`, `HOST:PORT`; default 127.0.0.1:8765; port

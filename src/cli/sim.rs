@@ -26,117 +26,49 @@ pub enum RadioArg {
 
 /// Arguments of `shoal sim`.
 #[derive(Debug, clap::Args)]
-#[command(after_long_help = SERVE_HELP)]
 pub struct SimArgs {
-    /// `swim`, `turn`, `obstacle`, `formation`, `default` (the `cargo run`
-    /// demo), or a scenario file (`.toml`). Not with `--serve`.
-    #[arg(required_unless_present = "serve", conflicts_with = "serve")]
-    pub target: Option<String>,
-    /// Software in the loop: serve a shoal-control scenario file (the one
-    /// `shoal control` reads) as the pool: the tank paced to the wall clock,
-    /// every fish's on-board program behind pseudo-terminals (at the
-    /// scenario's baud rate) and the overhead camera as UDP pose datagrams
-    /// to `--poses-to`, until SIGINT/SIGTERM or `--duration`. Takes
-    /// `--poses-to`, `--radio`, `--obstacle`, `--seed`,
-    /// `--duration`, `--dt`, `--json`, `--mcap`, `--png`, `--ready`,
-    /// `--link`, `--link-dir`; any other option is an error.
-    #[arg(long, value_name = "SCENARIO")]
-    pub serve: Option<String>,
-    /// Where the served camera's datagrams go: `udp://HOST:PORT` (the
-    /// address `shoal control --poses` binds). Default: the scenario's
-    /// `[poses] udp` (0.0.0.0 sent to as 127.0.0.1). `--serve` only.
-    #[arg(long, value_name = "udp://HOST:PORT", requires = "serve")]
-    pub poses_to: Option<String>,
-    /// The served radio: one pty shared by every fish, or one per fish.
-    /// Default: the kind of the scenario's `[radio]` (`shared` or
-    /// `per_fish`), else shared. `--serve` only.
-    #[arg(long, value_enum, requires = "serve")]
-    pub radio: Option<RadioArg>,
-    /// Also write the first line's JSON (the ptys, the `--radio` argument
-    /// for `shoal control`) to this file once the tank is ready.
-    /// `--serve` only.
-    #[arg(long, value_name = "FILE", requires = "serve")]
-    pub ready: Option<String>,
-    /// A symlink at this path to the shared radio's pty (replaced if it is
-    /// a symlink; removed at the end), so that `shoal control --radio PATH`
-    /// can stay the same from run to run. `--serve` with the shared radio
-    /// only.
-    #[arg(
-        long,
-        value_name = "PATH",
-        requires = "serve",
-        conflicts_with = "link_dir"
-    )]
-    pub link: Option<String>,
-    /// Symlinks DIR/fish-ADDR to each fish's pty. `--serve --radio
-    /// per-fish` only.
-    #[arg(long, value_name = "DIR", requires = "serve")]
-    pub link_dir: Option<String>,
-    /// Frequency nu, Hz (swim, turn: default 2.5; formation: 1.0).
-    #[arg(long)]
-    pub freq: Option<f64>,
-    /// Offset X, rad (> 0 turns right) (swim, turn; default 0).
-    #[arg(long)]
-    pub offset: Option<f64>,
-    /// Duration, s (swim, turn, formation; default 20; `--serve`: wall
-    /// clock, default until SIGINT/SIGTERM).
-    #[arg(long)]
-    pub duration: Option<f64>,
-    /// Number of fish (obstacle; default 5).
-    #[arg(long)]
-    pub fish: Option<usize>,
-    /// Obstacle 1, 2 or 3 (1.6, 2.0, 2.5 kg) (obstacle, and `--serve` of
-    /// an obstacle scenario; default 1).
-    #[arg(long)]
-    pub obstacle: Option<u8>,
-    /// Number of tasks (obstacle; default 100).
-    #[arg(long)]
-    pub tasks: Option<usize>,
-    /// Diamond column lengths, front first, e.g. `2,3,2` (formation).
-    #[arg(long, value_delimiter = ',')]
-    pub diamond: Option<Vec<usize>>,
-    /// Coupling gain gamma, 1/s (formation, and `--serve` of a formation
-    /// scenario: the fish's on-board coupling; 1.5 as Fig. 4.6).
-    #[arg(long)]
-    pub gamma: Option<f64>,
-    /// Bits of a turn the broadcast phase is quantized to, 1..=16 (formation).
-    #[arg(long)]
-    pub bits: Option<u32>,
-    /// Radio latency, s (formation).
-    #[arg(long)]
-    pub delay: Option<f64>,
-    /// PHASE broadcasts per fish per second, Hz (formation, and `--serve` of
-    /// a formation scenario; default 5).
-    #[arg(long)]
-    pub rate: Option<f64>,
-    /// Time the coupling is switched on, s (formation).
-    #[arg(long)]
-    pub coupling_start: Option<f64>,
-    /// Run the formation without coupling (the control; with `--serve`: no
-    /// PHASE broadcasts, no on-board coupling).
-    #[arg(long)]
-    pub uncoupled: bool,
-    /// Tank length, m (formation: default 10, a 2 m wide flume; 3 is the
-    /// thesis tank, where the run ends at the far wall).
-    #[arg(long)]
-    pub tank_length: Option<f64>,
-    /// Master seed (`--serve`: the camera's noise; default 1).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Physics step, s (`--serve`: default 0.002).
-    #[arg(long)]
-    pub dt: Option<f64>,
-    /// Print the summary as JSON (`--serve`: the first line, the ptys, and
-    /// the last, the summary, are JSON objects).
+    /// What to simulate.
+    #[command(subcommand)]
+    pub command: SimCommand,
+}
+
+/// The simulations: one subcommand each, with only the options it reads.
+#[derive(Debug, clap::Subcommand)]
+pub enum SimCommand {
+    /// One fish swimming straight at a gait: its steady speed.
+    Swim(SingleArgs),
+    /// One fish turning at a gait: its radius and yaw rate.
+    Turn(SingleArgs),
+    /// The obstacle-removal game in the tank (thesis ch. 6, Table 6.3).
+    Obstacle(ObstacleArgs),
+    /// A diamond formation swimming forward, coupled over the radio (sec. 4.3).
+    Formation(FormationArgs),
+    /// Any scenario file (`.toml`, scenarios/); its settings live in the file.
+    Run(FileArgs),
+    /// Software in the loop: serve a shoal-control scenario file as the pool.
+    #[command(after_long_help = SERVE_HELP)]
+    Serve(ServeArgs),
+    /// The `cargo run` demo: scenarios/default.toml, MCAP and PNG under target/shoal-sim/.
+    Default(DefaultArgs),
+}
+
+/// The outputs of a simulation.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct Outputs {
+    /// Print the summary as JSON (no progress bar).
     #[arg(long)]
     pub json: bool,
-    /// Write the MCAP log here (`--serve`: the true poses, the camera and
-    /// the host's commands, written at the end).
-    #[arg(long)]
+    /// Write the MCAP log here.
+    #[arg(long, value_name = "FILE")]
     pub mcap: Option<String>,
     /// Write the PNG render here.
-    #[arg(long)]
+    #[arg(long, value_name = "FILE")]
     pub png: Option<String>,
+}
+
+/// How a simulation is watched while it runs.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct WatchArgs {
     /// Pace the run to the wall clock.
     #[arg(long)]
     pub realtime: bool,
@@ -155,6 +87,210 @@ pub struct SimArgs {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// The seed and the physics step, which every simulation takes.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct RunCommon {
+    /// Master seed (default: the scenario's, 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Physics step, s (default: the scenario's).
+    #[arg(long, allow_negative_numbers = true)]
+    pub dt: Option<f64>,
+}
+
+/// `shoal sim swim|turn`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SingleArgs {
+    /// Frequency nu, Hz.
+    #[arg(long, default_value_t = 2.5, allow_negative_numbers = true)]
+    pub freq: f64,
+    /// Offset X, rad (> 0 turns right).
+    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    pub offset: f64,
+    /// Duration, s.
+    #[arg(long, default_value_t = DURATION, allow_negative_numbers = true)]
+    pub duration: f64,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub run: RunCommon,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub out: Outputs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub watch: WatchArgs,
+}
+
+/// `shoal sim obstacle`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ObstacleArgs {
+    /// Number of fish.
+    #[arg(long, default_value_t = 5)]
+    pub fish: usize,
+    /// Obstacle 1, 2 or 3 (1.6, 2.0, 2.5 kg).
+    #[arg(long, default_value_t = 1)]
+    pub obstacle: u8,
+    /// Number of tasks.
+    #[arg(long, default_value_t = 100)]
+    pub tasks: usize,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub run: RunCommon,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub out: Outputs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub watch: WatchArgs,
+}
+
+/// `shoal sim formation`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FormationArgs {
+    /// Diamond column lengths, front first, e.g. `2,3,2` (default 2,3,2).
+    #[arg(long, value_delimiter = ',')]
+    pub diamond: Option<Vec<usize>>,
+    /// Frequency nu, Hz (default 1.0).
+    #[arg(long, allow_negative_numbers = true)]
+    pub freq: Option<f64>,
+    /// Coupling gain gamma, 1/s (default 1.5, as Fig. 4.6).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gamma: Option<f64>,
+    /// Bits of a turn the broadcast phase is quantized to, 1..=16.
+    #[arg(long)]
+    pub bits: Option<u32>,
+    /// Radio latency, s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub delay: Option<f64>,
+    /// PHASE broadcasts per fish per second, Hz (default 5).
+    #[arg(long, allow_negative_numbers = true)]
+    pub rate: Option<f64>,
+    /// Time the coupling is switched on, s.
+    #[arg(long, allow_negative_numbers = true)]
+    pub coupling_start: Option<f64>,
+    /// Run the formation without coupling (the control).
+    #[arg(long)]
+    pub uncoupled: bool,
+    /// Tank length, m (default 10, a 2 m wide flume; 3 is the thesis tank,
+    /// where the run ends at the far wall).
+    #[arg(long, allow_negative_numbers = true)]
+    pub tank_length: Option<f64>,
+    /// Duration, s.
+    #[arg(long, default_value_t = DURATION, allow_negative_numbers = true)]
+    pub duration: f64,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub run: RunCommon,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub out: Outputs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub watch: WatchArgs,
+}
+
+/// `shoal sim run FILE`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct FileArgs {
+    /// The scenario file (TOML, scenarios/).
+    pub file: String,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub run: RunCommon,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub out: Outputs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub watch: WatchArgs,
+}
+
+/// `shoal sim default`.
+#[derive(Debug, Clone, Default, clap::Args)]
+pub struct DefaultArgs {
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub watch: WatchArgs,
+}
+
+/// `shoal sim serve FILE`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ServeArgs {
+    /// A shoal-control scenario file (the one `shoal control` reads),
+    /// served as the pool: the tank paced to the wall clock, every fish's
+    /// on-board program behind pseudo-terminals (at the scenario's baud
+    /// rate) and the overhead camera as UDP pose datagrams to `--poses-to`,
+    /// until SIGINT/SIGTERM or `--duration`.
+    pub scenario: String,
+    /// Where the served camera's datagrams go: `udp://HOST:PORT` (the
+    /// address `shoal control --poses` binds). Default: the scenario's
+    /// `[poses] udp` (0.0.0.0 sent to as 127.0.0.1).
+    #[arg(long, value_name = "udp://HOST:PORT")]
+    pub poses_to: Option<String>,
+    /// The served radio: one pty shared by every fish, or one per fish.
+    /// Default: the kind of the scenario's `[radio]` (`shared` or
+    /// `per_fish`), else shared.
+    #[arg(long, value_enum)]
+    pub radio: Option<RadioArg>,
+    /// Also write the first line's JSON (the ptys, the `--radio` argument
+    /// for `shoal control`) to this file once the tank is ready.
+    #[arg(long, value_name = "FILE")]
+    pub ready: Option<String>,
+    /// A symlink at this path to the shared radio's pty (replaced if it is
+    /// a symlink; removed at the end), so that `shoal control --radio PATH`
+    /// can stay the same from run to run. The shared radio only.
+    #[arg(long, value_name = "PATH", conflicts_with = "link_dir")]
+    pub link: Option<String>,
+    /// Symlinks DIR/fish-ADDR to each fish's pty. `--radio per-fish` only.
+    #[arg(long, value_name = "DIR")]
+    pub link_dir: Option<String>,
+    /// Obstacle 1, 2 or 3 (an obstacle scenario; default 1).
+    #[arg(long)]
+    pub obstacle: Option<u8>,
+    /// The fish's on-board coupling gain gamma, 1/s (a formation scenario).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gamma: Option<f64>,
+    /// PHASE broadcasts per fish per second, Hz (a formation scenario).
+    #[arg(long, allow_negative_numbers = true)]
+    pub rate: Option<f64>,
+    /// No PHASE broadcasts, no on-board coupling (a formation scenario).
+    #[arg(long)]
+    pub uncoupled: bool,
+    /// Wall-clock duration, s (default: until SIGINT/SIGTERM).
+    #[arg(long, allow_negative_numbers = true)]
+    pub duration: Option<f64>,
+    /// The camera's noise seed (default 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Physics step, s (default 0.002).
+    #[arg(long, allow_negative_numbers = true)]
+    pub dt: Option<f64>,
+    /// The first line, the ptys, and the last, the summary, are JSON objects.
+    #[arg(long)]
+    pub json: bool,
+    /// With `--json`: the summary's wall-clock fields (`wall_s`,
+    /// `max_lag_ms`, `slipped_s`).
+    #[arg(long, requires = "json")]
+    pub timings: bool,
+    /// Write the MCAP log here (the true poses, the camera and the host's
+    /// commands, written at the end).
+    #[arg(long, value_name = "FILE")]
+    pub mcap: Option<String>,
+    /// Write the PNG render here.
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<String>,
+    /// Live view: serve the log's channels over the Foxglove WebSocket
+    /// protocol at ADDR (`PORT`, `HOST:PORT`; default 127.0.0.1:8765; port
+    /// 0: any free port, printed).
+    #[arg(
+        long,
+        value_name = "ADDR",
+        num_args = 0..=1,
+        default_missing_value = "127.0.0.1:8765"
+    )]
+    pub live: Option<String>,
 }
 
 /// The CLI's monitor: the progress bar, the wall-clock pacing, the log
@@ -209,18 +345,12 @@ fn stop_on_signals() -> CliResult<Arc<AtomicBool>> {
 }
 
 /// `--live ADDR` parsed.
-fn live_addr(a: &SimArgs) -> CliResult<Option<LiveAddr>> {
-    a.live
-        .as_deref()
-        .map(|s| {
-            s.parse::<LiveAddr>()
-                .map_err(|e| CliError::Usage(e.to_string()))
-        })
-        .transpose()
-}
-
-fn core(e: shoal_sim2d::SimError) -> CliError {
-    CliError::Core(e.to_string())
+fn live_addr(live: Option<&str>) -> CliResult<Option<LiveAddr>> {
+    live.map(|s| {
+        s.parse::<LiveAddr>()
+            .map_err(|e| CliError::Usage(e.to_string()))
+    })
+    .transpose()
 }
 
 fn check(name: &str, v: f64) -> CliResult<f64> {
@@ -234,170 +364,86 @@ fn check(name: &str, v: f64) -> CliResult<f64> {
 /// Default duration of `sim swim`, `turn` and `formation`, s.
 const DURATION: f64 = 20.0;
 
-/// The targets that read each option; an option given to any other target
-/// is an error rather than silently ignored. `file` stands for a scenario
-/// file (`.toml`), whose options live in the file except these overrides;
-/// `serve` for `--serve FILE`. (clap's `requires = "serve"` on the options
-/// only `--serve` reads does not fire when a positional target is given,
-/// because the target conflicts with `--serve`; so they are listed here
-/// too.)
-fn readers(a: &SimArgs) -> Vec<(&'static str, &'static [&'static str])> {
-    const SINGLE: &[&str] = &["swim", "turn"];
-    const MOVING: &[&str] = &["swim", "turn", "formation"];
-    const TIMED: &[&str] = &["swim", "turn", "formation", "serve"];
-    const OBSTACLE: &[&str] = &["obstacle"];
-    const OBSTACLE_NUMBER: &[&str] = &["obstacle", "serve"];
-    const FORMATION: &[&str] = &["formation"];
-    const COUPLING: &[&str] = &["formation", "serve"];
-    const RUNS: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "serve"];
-    const EVERY: &[&str] = &["swim", "turn", "obstacle", "formation", "file", "default"];
-    const SERVE: &[&str] = &["serve"];
-    const LIVE: &[&str] = &[
-        "swim",
-        "turn",
-        "obstacle",
-        "formation",
-        "file",
-        "default",
-        "serve",
-    ];
-    [
-        (a.freq.is_some(), "freq", MOVING),
-        (a.offset.is_some(), "offset", SINGLE),
-        (a.duration.is_some(), "duration", TIMED),
-        (a.fish.is_some(), "fish", OBSTACLE),
-        (a.obstacle.is_some(), "obstacle", OBSTACLE_NUMBER),
-        (a.tasks.is_some(), "tasks", OBSTACLE),
-        (a.diamond.is_some(), "diamond", FORMATION),
-        (a.gamma.is_some(), "gamma", COUPLING),
-        (a.bits.is_some(), "bits", FORMATION),
-        (a.delay.is_some(), "delay", FORMATION),
-        (a.rate.is_some(), "rate", COUPLING),
-        (a.coupling_start.is_some(), "coupling-start", FORMATION),
-        (a.uncoupled, "uncoupled", COUPLING),
-        (a.tank_length.is_some(), "tank-length", FORMATION),
-        (a.seed.is_some(), "seed", RUNS),
-        (a.dt.is_some(), "dt", RUNS),
-        (a.json, "json", RUNS),
-        (a.mcap.is_some(), "mcap", RUNS),
-        (a.png.is_some(), "png", RUNS),
-        (a.realtime, "realtime", EVERY),
-        (a.live.is_some(), "live", LIVE),
-        (a.quiet, "quiet", EVERY),
-        (a.poses_to.is_some(), "poses-to", SERVE),
-        (a.radio.is_some(), "radio", SERVE),
-        (a.ready.is_some(), "ready", SERVE),
-        (a.link.is_some(), "link", SERVE),
-        (a.link_dir.is_some(), "link-dir", SERVE),
-    ]
-    .into_iter()
-    .filter(|(given, _, _)| *given)
-    .map(|(_, name, targets)| (name, targets))
-    .collect()
-}
-
-/// An option that the target does not read is a usage error naming it.
-fn check_applicable(a: &SimArgs) -> CliResult {
-    let (target, shown) = match (&a.serve, a.target.as_deref()) {
-        (Some(_), _) => ("serve", "sim --serve".to_string()),
-        (None, Some(t)) if t.ends_with(".toml") => ("file", format!("sim {t}")),
-        (None, Some(t @ ("swim" | "turn" | "obstacle" | "formation" | "default"))) => {
-            (t, format!("sim {t}"))
-        }
-        // Unknown targets are reported by `scenario`.
-        _ => return Ok(()),
-    };
-    for (name, targets) in readers(a) {
-        if !targets.contains(&target) {
-            let hint = if target == "file" || target == "default" || target == "serve" {
-                " (set it in the scenario file)"
-            } else {
-                ""
-            };
-            return Err(CliError::Usage(format!(
-                "--{name} does not apply to `{shown}`{hint}; it is read by: {}",
-                targets
-                    .join(", ")
-                    .replace("file", "a scenario file")
-                    .replace("serve", "--serve")
-            )));
-        }
-    }
-    Ok(())
-}
-
-/// Builds the scenario the arguments describe.
-pub fn scenario(a: &SimArgs) -> CliResult<Scenario> {
-    let target = a.target.as_deref().unwrap_or_default();
-    let mut s = match target {
-        "swim" | "turn" => {
-            let kind = if target == "swim" {
-                Kind::Swim
-            } else {
-                Kind::Turn
-            };
-            Scenario::single(
-                kind,
-                check("freq", a.freq.unwrap_or(2.5))?,
-                check("offset", a.offset.unwrap_or(0.0))?,
-                check("duration", a.duration.unwrap_or(DURATION))?,
-            )
-        }
-        "obstacle" => {
-            let cfg = ObstacleScenario {
-                number: a.obstacle.unwrap_or(1),
-                fish: a.fish.unwrap_or(5),
-                tasks: a.tasks.unwrap_or(100),
-                ..ObstacleScenario::default()
-            };
-            let mut s = Scenario::obstacle(cfg, 1);
-            s.dt = 2e-3;
-            s
-        }
-        "formation" => {
-            let d = FormationScenario::default();
-            let fs = FormationScenario {
-                diamond: a.diamond.clone().unwrap_or(d.diamond),
-                freq: check("freq", a.freq.unwrap_or(d.freq))?,
-                gamma: check("gamma", a.gamma.unwrap_or(d.gamma))?,
-                bits: a.bits.unwrap_or(d.bits),
-                delay: check("delay", a.delay.unwrap_or(d.delay))?,
-                rate: check("rate", a.rate.unwrap_or(d.rate))?,
-                coupling_start: check(
-                    "coupling-start",
-                    a.coupling_start.unwrap_or(d.coupling_start),
-                )?,
-                coupling: !a.uncoupled,
-                ..d
-            };
-            let mut s =
-                Scenario::formation(fs, check("duration", a.duration.unwrap_or(DURATION))?, 1);
-            if let (Some(l), Some(t)) = (a.tank_length, s.tank.as_mut()) {
-                t.length = check("tank-length", l)?;
-            }
-            s
-        }
-        path if path.ends_with(".toml") => Scenario::load(path).map_err(core)?,
-        other => {
-            return Err(CliError::Usage(format!(
-                "unknown simulation `{other}` (swim, turn, obstacle, formation or a .toml file)"
-            )));
-        }
-    };
-    if let Some(seed) = a.seed {
+/// The seed, the physics step and the output paths given on the command
+/// line, applied over a scenario's own; then the scenario is validated.
+fn finish(mut s: Scenario, run: &RunCommon, out: &Outputs) -> CliResult<Scenario> {
+    if let Some(seed) = run.seed {
         s.seed = seed;
     }
-    if let Some(dt) = a.dt {
+    if let Some(dt) = run.dt {
         s.dt = check("dt", dt)?;
     }
-    if a.mcap.is_some() {
-        s.output.mcap = a.mcap.clone();
+    if out.mcap.is_some() {
+        s.output.mcap = out.mcap.clone();
     }
-    if a.png.is_some() {
-        s.output.png = a.png.clone();
+    if out.png.is_some() {
+        s.output.png = out.png.clone();
     }
-    s.validate().map_err(core)?;
+    s.validate().map_err(bad_input)?;
     Ok(s)
+}
+
+/// A scenario that does not parse or validate (a bad file or a bad option
+/// value) is a usage error (exit status 2), with the file and line; a file
+/// that cannot be read is a runtime error (1).
+fn bad_input(e: shoal_sim2d::SimError) -> CliError {
+    match e {
+        e @ shoal_sim2d::SimError::Io { .. } => e.into(),
+        e => CliError::Usage(e.to_string()),
+    }
+}
+
+/// The scenario of `shoal sim swim` or `turn`.
+pub fn single_scenario(kind: Kind, a: &SingleArgs) -> CliResult<Scenario> {
+    let s = Scenario::single(
+        kind,
+        check("freq", a.freq)?,
+        check("offset", a.offset)?,
+        check("duration", a.duration)?,
+    );
+    finish(s, &a.run, &a.out)
+}
+
+/// The scenario of `shoal sim obstacle`.
+pub fn obstacle_scenario(a: &ObstacleArgs) -> CliResult<Scenario> {
+    let cfg = ObstacleScenario {
+        number: a.obstacle,
+        fish: a.fish,
+        tasks: a.tasks,
+        ..ObstacleScenario::default()
+    };
+    let mut s = Scenario::obstacle(cfg, 1);
+    s.dt = 2e-3;
+    finish(s, &a.run, &a.out)
+}
+
+/// The scenario of `shoal sim formation`.
+pub fn formation_scenario(a: &FormationArgs) -> CliResult<Scenario> {
+    let d = FormationScenario::default();
+    let fs = FormationScenario {
+        diamond: a.diamond.clone().unwrap_or(d.diamond),
+        freq: check("freq", a.freq.unwrap_or(d.freq))?,
+        gamma: check("gamma", a.gamma.unwrap_or(d.gamma))?,
+        bits: a.bits.unwrap_or(d.bits),
+        delay: check("delay", a.delay.unwrap_or(d.delay))?,
+        rate: check("rate", a.rate.unwrap_or(d.rate))?,
+        coupling_start: check(
+            "coupling-start",
+            a.coupling_start.unwrap_or(d.coupling_start),
+        )?,
+        coupling: !a.uncoupled,
+        ..d
+    };
+    let mut s = Scenario::formation(fs, check("duration", a.duration)?, 1);
+    if let (Some(l), Some(t)) = (a.tank_length, s.tank.as_mut()) {
+        t.length = check("tank-length", l)?;
+    }
+    finish(s, &a.run, &a.out)
+}
+
+/// The scenario of `shoal sim run FILE`.
+pub fn file_scenario(a: &FileArgs) -> CliResult<Scenario> {
+    finish(Scenario::load(&a.file).map_err(bad_input)?, &a.run, &a.out)
 }
 
 /// How a run in the CLI is watched.
@@ -435,7 +481,7 @@ pub fn execute(s: &Scenario, watch: &Watch) -> CliResult<RunOutput> {
             Ok(l) => Some(l),
             Err(e) => {
                 remove_log();
-                return Err(core(e));
+                return Err(e.into());
             }
         }
     } else {
@@ -480,17 +526,17 @@ pub fn execute(s: &Scenario, watch: &Watch) -> CliResult<RunOutput> {
             // A failed run leaves no log behind.
             drop(mon.log.take());
             remove_log();
-            return Err(core(e));
+            return Err(e.into());
         }
     };
     if let Some(log) = mon.log.take()
-        && let Some(mut w) = log.finish(&out).map_err(core)?
+        && let Some(mut w) = log.finish(&out)?
         && let Some(p) = &s.output.mcap
     {
         w.flush().map_err(|e| CliError::io(p.clone(), e))?;
     }
     if let Some(p) = &s.output.png {
-        let png = shoal_sim2d::render::render_png(&out, 300.0).map_err(core)?;
+        let png = shoal_sim2d::render::render_png(&out, 300.0)?;
         std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
     }
     Ok(out)
@@ -523,9 +569,7 @@ fn print_summary(out: &RunOutput, json: bool) -> CliResult {
         eprintln!("shoal: warning: {}", e.text);
     }
     if json {
-        let t = serde_json::to_string_pretty(&out.summary)
-            .map_err(|e| CliError::Core(e.to_string()))?;
-        println!("{t}");
+        println!("{}", super::json_pretty(&out.summary)?);
         return Ok(());
     }
     let s = &out.summary;
@@ -573,11 +617,11 @@ fn print_summary(out: &RunOutput, json: bool) -> CliResult {
     Ok(())
 }
 
-/// The `--help` text on `--serve` (after the options).
+/// The `--help` text of `shoal sim serve` (after the options).
 const SERVE_HELP: &str = "\
-Software in the loop (`--serve`): the tank stands in for the pool.
+Software in the loop (`shoal sim serve`): the tank stands in for the pool.
 
-  shoal sim --serve scenarios/control/goto.toml --poses-to udp://127.0.0.1:9870 [--radio shared|per-fish]
+  shoal sim serve scenarios/control/goto.toml --poses-to udp://127.0.0.1:9870 [--radio shared|per-fish]
   shoal control scenarios/control/goto.toml --radio PTY --poses udp://127.0.0.1:9870
 
 The first line names the pseudo-terminal(s) (with --json: one JSON object with
@@ -593,8 +637,9 @@ fn radio_name(r: RadioLayout) -> &'static str {
     }
 }
 
-/// `shoal sim --serve FILE ...`: software in the loop.
-fn serve(a: &SimArgs, file: &str) -> CliResult {
+/// `shoal sim serve FILE ...`: software in the loop.
+fn serve(a: &ServeArgs) -> CliResult {
+    let file = a.scenario.as_str();
     let usage = |e: &dyn std::fmt::Display| CliError::Usage(e.to_string());
     let scenario = shoal_control::Scenario::load(file).map_err(|e| usage(&e))?;
     let poses = match (&a.poses_to, &scenario.poses) {
@@ -611,7 +656,7 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
         }
         (None, _) => {
             return Err(CliError::Usage(format!(
-                "--serve needs --poses-to udp://HOST:PORT ({file} has no [poses] udp)"
+                "sim serve needs --poses-to udp://HOST:PORT ({file} has no [poses] udp)"
             )));
         }
     };
@@ -682,7 +727,7 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
     }
     cfg.link = a.link.as_ref().map(Into::into);
     cfg.link_dir = a.link_dir.as_ref().map(Into::into);
-    let live = live_addr(a)?;
+    let live = live_addr(a.live.as_deref())?;
     cfg.record = a.mcap.is_some() || a.png.is_some() || live.is_some();
     // The output files are created now, so that a path that cannot be
     // written is an error before the tank starts.
@@ -704,7 +749,7 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
         Ok(s) => s,
         Err(e) => {
             remove_outputs();
-            return Err(core(e));
+            return Err(bad_input(e));
         }
     };
     if log_file.is_some() || live.is_some() {
@@ -727,13 +772,14 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
             Ok(None) => {}
             Err(e) => {
                 remove_outputs();
-                return Err(core(e));
+                return Err(e.into());
             }
         }
     }
     let stop = stop_on_signals()?;
     let radio = radio_name(server.config().radio);
     let ready = serde_json::json!({
+        "schema_version": super::SCHEMA_VERSION,
         "serve": "ready",
         "scenario": file,
         "controller": scenario.controller.name(),
@@ -757,7 +803,7 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
         println!("{ready}");
     } else {
         println!(
-            "shoal sim --serve: {file} ({}, {} fish), radio {radio} at {} baud, camera {} Hz to udp://{target}",
+            "shoal sim serve: {file} ({}, {} fish), radio {radio} at {} baud, camera {} Hz to udp://{target}",
             scenario.controller.name(),
             scenario.fish.len(),
             scenario.timing.baud,
@@ -780,24 +826,30 @@ fn serve(a: &SimArgs, file: &str) -> CliResult {
             server.radio_arg()
         );
     }
-    let summary = server.run(&stop).map_err(core)?;
-    if let Some(mut w) = server.finish_log().map_err(core)?
+    let summary = server.run(&stop)?;
+    if let Some(mut w) = server.finish_log()?
         && let Some(p) = &a.mcap
     {
         w.flush().map_err(|e| CliError::io(p.clone(), e))?;
     }
     if let (Some(out), Some(p)) = (server.output(), &a.png) {
-        let png = shoal_sim2d::render::render_png(&out, 300.0).map_err(core)?;
+        let png = shoal_sim2d::render::render_png(&out, 300.0)?;
         std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
     }
-    print_serve_summary(&summary, a.json)
+    print_serve_summary(&summary, a.json, a.timings)
 }
 
-fn print_serve_summary(s: &ServeSummary, json: bool) -> CliResult {
+fn print_serve_summary(s: &ServeSummary, json: bool, timings: bool) -> CliResult {
     if json {
-        let mut v = serde_json::to_value(s).map_err(|e| CliError::Core(e.to_string()))?;
+        let mut v = serde_json::to_value(s)?;
         if let Some(o) = v.as_object_mut() {
             o.insert("serve".into(), "summary".into());
+            o.insert("schema_version".into(), super::SCHEMA_VERSION.into());
+            if !timings {
+                for wall_clock in ["wall_s", "max_lag_ms", "slipped_s"] {
+                    o.remove(wall_clock);
+                }
+            }
         }
         println!("{v}");
         return Ok(());
@@ -843,22 +895,28 @@ fn print_serve_summary(s: &ServeSummary, json: bool) -> CliResult {
 
 /// `shoal sim ...`.
 pub fn run(a: SimArgs) -> CliResult {
-    check_applicable(&a)?;
-    if let Some(file) = &a.serve {
-        return serve(&a, file);
-    }
-    let watch = Watch {
-        realtime: a.realtime,
-        quiet: a.quiet || a.json,
-        live: live_addr(&a)?,
+    let (s, out, w) = match &a.command {
+        SimCommand::Serve(a) => return serve(a),
+        SimCommand::Default(d) => return default_demo(&watch(&d.watch, false)?),
+        SimCommand::Swim(a) => (single_scenario(Kind::Swim, a)?, &a.out, &a.watch),
+        SimCommand::Turn(a) => (single_scenario(Kind::Turn, a)?, &a.out, &a.watch),
+        SimCommand::Obstacle(a) => (obstacle_scenario(a)?, &a.out, &a.watch),
+        SimCommand::Formation(a) => (formation_scenario(a)?, &a.out, &a.watch),
+        SimCommand::Run(a) => (file_scenario(a)?, &a.out, &a.watch),
     };
-    if a.target.as_deref() == Some("default") {
-        return default_demo(&watch);
-    }
-    let s = scenario(&a)?;
-    let out = execute(&s, &watch)?;
-    print_summary(&out, a.json)?;
-    report_outputs(&s, &out, a.json)
+    let result = execute(&s, &watch(w, out.json)?)?;
+    print_summary(&result, out.json)?;
+    report_outputs(&s, &result, out.json)
+}
+
+/// The `--realtime`, `--quiet` and `--live` options as a [`Watch`] (no
+/// progress bar under `--json`).
+fn watch(w: &WatchArgs, json: bool) -> CliResult<Watch> {
+    Ok(Watch {
+        realtime: w.realtime,
+        quiet: w.quiet || json,
+        live: live_addr(w.live.as_deref())?,
+    })
 }
 
 /// The default scenario (`cargo run --release` with no arguments): five fish
@@ -868,8 +926,7 @@ pub const DEFAULT_SCENARIO: &str = include_str!("../../scenarios/default.toml");
 
 /// Runs the default scenario and says where the MCAP and PNG went.
 pub fn default_demo(watch: &Watch) -> CliResult {
-    let mut s =
-        Scenario::from_toml_str(DEFAULT_SCENARIO, "scenarios/default.toml").map_err(core)?;
+    let mut s = Scenario::from_toml_str(DEFAULT_SCENARIO, "scenarios/default.toml")?;
     let dir = std::path::Path::new("target").join("shoal-sim");
     std::fs::create_dir_all(&dir).map_err(|e| CliError::io(dir.display().to_string(), e))?;
     let mcap = dir.join("default.mcap").display().to_string();

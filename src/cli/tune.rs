@@ -11,16 +11,22 @@ use super::{CliError, CliResult};
 #[derive(Debug, clap::Args)]
 pub struct TuneArgs {
     /// Where to write the speed table (TOML, loadable by the transition layer).
-    #[arg(long, default_value = "scenarios/speed_table_sim.toml")]
+    #[arg(
+        short = 'o',
+        long = "output",
+        visible_alias = "out",
+        value_name = "FILE",
+        default_value = "scenarios/speed_table_sim.toml"
+    )]
     pub out: String,
     /// Lowest frequency, Hz.
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, allow_negative_numbers = true)]
     pub min_freq: f64,
     /// Highest frequency, Hz.
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, default_value_t = 3.0, allow_negative_numbers = true)]
     pub max_freq: f64,
     /// Frequency step, Hz.
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = 0.25, allow_negative_numbers = true)]
     pub step: f64,
     /// Particles (thesis: 10).
     #[arg(long, default_value_t = 10)]
@@ -29,7 +35,7 @@ pub struct TuneArgs {
     #[arg(long, default_value_t = 12)]
     pub iterations: usize,
     /// Simulated seconds per fitness evaluation.
-    #[arg(long, default_value_t = 8.0)]
+    #[arg(long, default_value_t = 8.0, allow_negative_numbers = true)]
     pub duration: f64,
     /// Master seed.
     #[arg(long, default_value_t = 1)]
@@ -37,11 +43,11 @@ pub struct TuneArgs {
     /// Servo limit of the amplitudes: the fraction of its small-signal
     /// amplitude every servo must still reproduce at --servo-limit-freq
     /// (0.85: the 15 % compression point; 0 disables the limit).
-    #[arg(long, default_value_t = 0.85)]
+    #[arg(long, default_value_t = 0.85, allow_negative_numbers = true)]
     pub servo_tracking: f64,
     /// Frequency of the servo limit, Hz (the thesis: servos limit the
     /// amplitude beyond 2.5 Hz).
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, default_value_t = 2.5, allow_negative_numbers = true)]
     pub servo_limit_freq: f64,
     /// No progress bar.
     #[arg(long)]
@@ -86,8 +92,7 @@ pub fn run(a: TuneArgs) -> CliResult {
     settings
         .validate()
         .map_err(|e| CliError::Usage(e.to_string()))?;
-    let (lo, hi) = search_amplitude_bounds(&FishParams::default(), &settings)
-        .map_err(|e| CliError::Core(e.to_string()))?;
+    let (lo, hi) = search_amplitude_bounds(&FishParams::default(), &settings)?;
     let bar = Mutex::new(if a.quiet {
         None
     } else {
@@ -107,8 +112,7 @@ pub fn run(a: TuneArgs) -> CliResult {
             b.inc(1);
         }
     };
-    let rows = tune(&FishParams::default(), &settings, &progress)
-        .map_err(|e| CliError::Core(e.to_string()))?;
+    let rows = tune(&FishParams::default(), &settings, &progress)?;
     if let Ok(b) = bar.lock()
         && let Some(b) = b.as_ref()
     {

@@ -8,6 +8,24 @@
 //! (section 4.3) and [`ObstacleTask`] (chapter 6), all built on the heading
 //! controller of [`steer`]. [`Scenario`] reads one experiment from a TOML
 //! file. See `docs/control.md`.
+//!
+//! ```
+//! use shoal_control::{Pose, Scenario, steer_to};
+//! // Steering (section 3.1.4): a target on the fish's left gives a
+//! // negative direction offset X, which turns it left.
+//! let x = steer_to(&Pose { x: 0.0, y: 0.0, heading: 0.0 }, [1.0, 1.0], 1.5, 1.0);
+//! assert!(x < 0.0);
+//! // A scenario file (the one `shoal control` reads) and its controller.
+//! let s = Scenario::from_toml_str(
+//!     "[[fish]]\naddress = 1\n[arena]\nlength = 3.0\nwidth = 2.0\n\
+//!      [loop]\nrate_hz = 25.0\nbaud = 115200\n\
+//!      [controller.goto]\ntimeout = 10.0\n\
+//!      [[controller.goto.target]]\nfish = 1\nx = 2.0\ny = 1.0\n",
+//!     "goto.toml",
+//! )?;
+//! assert_eq!(s.controller.name(), "goto");
+//! # Ok::<(), shoal_control::ControlError>(())
+//! ```
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 

@@ -7,18 +7,14 @@ use rand::RngExt;
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rand_xoshiro::rand_core::SeedableRng;
 
-/// SplitMix64 step (the seeding function of the project's random streams).
-pub fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// SplitMix64 step (the seeding function of the project's random streams;
+/// [`shoal_seed::splitmix64`]).
+pub use shoal_seed::splitmix64;
 
-/// The random stream for (master seed, point, run).
+/// The random stream for (master seed, point, run)
+/// ([`shoal_seed::control_stream_key`]).
 pub fn stream(seed: u64, point: u64, run: u64) -> Xoshiro256PlusPlus {
-    let s = splitmix64(seed ^ splitmix64(point ^ splitmix64(run.wrapping_add(0x5EED))));
-    Xoshiro256PlusPlus::seed_from_u64(s)
+    Xoshiro256PlusPlus::seed_from_u64(shoal_seed::control_stream_key(seed, point, run))
 }
 
 /// A standard normal draw (Box-Muller, two uniform f64 draws).

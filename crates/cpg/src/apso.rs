@@ -117,27 +117,14 @@ pub enum ApsoError<E> {
     },
 }
 
-/// SplitMix64 step (the seeding generator of every random stream).
-pub fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// SplitMix64 step (the seeding generator of every random stream;
+/// [`shoal_seed::splitmix64_next`]).
+pub use shoal_seed::splitmix64_next as splitmix64;
 
-/// The random stream of unit of work (`point`, `run`) under master `seed`.
+/// The random stream of unit of work (`point`, `run`) under master `seed`
+/// ([`shoal_seed::apso_seed_bytes`]).
 pub fn stream(seed: u64, point: u64, run: u64) -> Xoshiro256PlusPlus {
-    let mut s = seed;
-    let a = splitmix64(&mut s);
-    let mut s = a ^ point;
-    let b = splitmix64(&mut s);
-    let mut s = b ^ run;
-    let mut bytes = [0u8; 32];
-    for chunk in bytes.chunks_exact_mut(8) {
-        chunk.copy_from_slice(&splitmix64(&mut s).to_le_bytes());
-    }
-    Xoshiro256PlusPlus::from_seed(bytes)
+    Xoshiro256PlusPlus::from_seed(shoal_seed::apso_seed_bytes(seed, point, run))
 }
 
 impl Apso {

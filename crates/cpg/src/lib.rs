@@ -17,6 +17,22 @@
 //! cannot fail; commands, gains and states are validated when set
 //! ([`step`] lists the bounds). Without the `std` feature the crate is
 //! `#![no_std]` with math from `libm`.
+//!
+//! ```
+//! use shoal_cpg::{Command, Cpg, LinearCpg, TimeStep};
+//! // The partially linearized CPG (eqs. 3.5-3.8) at nu = 2.5 Hz with the
+//! // thesis's amplitudes and phase biases, stepped exactly at 20 ms.
+//! let cmd = Command::<f64, 3>::new(2.5, [0.42, 0.31, 0.40], [0.0; 3], &[-0.70, -1.41])?;
+//! let mut cpg = LinearCpg::new(cmd)?;
+//! let dt = TimeStep::new(0.02)?;
+//! for _ in 0..500 {
+//!     cpg.advance(dt, &[0.0; 3]);
+//!     cpg.wrap_phases();
+//! }
+//! // After 10 s the phase lag of joint 2 behind joint 1 is the bias.
+//! assert!((cpg.phases()[1] - cpg.phases()[0] + 0.70).abs() < 1e-6);
+//! # Ok::<(), shoal_cpg::CpgError>(())
+//! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
@@ -43,6 +59,8 @@ pub use command::{ALPHA_PER_HZ, Command, Cpg, CpgState, Gains, MU_PER_HZ};
 pub use error::{CpgError, Result};
 pub use ijspeert::{IjspeertCpg, IjspeertParams};
 pub use linear::{Integrator, LinearCpg};
+pub mod model;
+pub use model::{LinearMethod, ModelSpec, ModelSpecError, RkMethod};
 pub use real::Real;
 pub use servo::{Pulse, ServoMap};
 pub use step::TimeStep;

@@ -17,6 +17,26 @@
 //! `shoal-fish-ffi` (`crates/fish/ffi`, a `staticlib` with a cbindgen
 //! header). With `std`: [`serve`] runs a controller on a serial port in real
 //! time, and [`simulate`] runs a host and fish on the simulated radio.
+//!
+//! ```
+//! use shoal_fish::{FishConfig, FishController, Mode, SpeedTable};
+//! use shoal_link::{MAX_WIRE, Message, Packet, SetGait};
+//! // Fish 1 hears SET_GAIT 2.5 Hz from the host, then swims: its servo
+//! // angles oscillate.
+//! let mut fish = FishController::<f64>::new(FishConfig::new(1), SpeedTable::thesis())?;
+//! let mut rx = [0u8; MAX_WIRE];
+//! let n = Packet::new(0, 0, 1, Message::SetGait(SetGait::new(2.5, 0.0)?)).encode(&mut rx)?;
+//! let mut tx = [0u8; 256];
+//! let mut peak = 0.0f64;
+//! for k in 0..100u64 {
+//!     let bytes = if k == 0 { &rx[..n] } else { &[][..] };
+//!     let tick = fish.tick(k * 20_000, bytes, &mut tx);
+//!     peak = peak.max(tick.angles[2].abs());
+//! }
+//! assert_eq!(fish.status().mode, Mode::Swim);
+//! assert!(peak > 0.1, "{peak}");
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]

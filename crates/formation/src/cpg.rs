@@ -15,7 +15,6 @@
 //! (test `fig46_sign_of_the_coupling`). The correction is computed from
 //! the phases at the start of each step and held over the step.
 
-use alloc::string::ToString;
 use alloc::vec::Vec;
 
 use shoal_cpg::{Command, Cpg, CpgState, Gains, LinearCpg};
@@ -23,10 +22,6 @@ use shoal_cpg::{Command, Cpg, CpgState, Gains, LinearCpg};
 use crate::error::{FormationError, Result, finite, positive};
 use crate::graph::Graph;
 use crate::math::sincos;
-
-fn cpg_err(e: shoal_cpg::CpgError) -> FormationError {
-    FormationError::Cpg(e.to_string())
-}
 
 /// Parameters of the coupled CPGs (section 4.3).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,11 +120,12 @@ pub fn simulate_coupled_cpgs(
         });
     }
     let nu = p.omega / core::f64::consts::TAU;
-    let cmd = Command::<f64, 3>::new(nu, p.amplitudes, [0.0; 3], &p.biases).map_err(cpg_err)?;
+    let cmd = Command::<f64, 3>::new(nu, p.amplitudes, [0.0; 3], &p.biases)
+        .map_err(FormationError::Cpg)?;
     let mut fish = Vec::with_capacity(n);
     for &phi1 in first_phases {
-        let mut c =
-            LinearCpg::with_gains(cmd, Gains::fixed(p.alpha, p.alpha, p.mu)).map_err(cpg_err)?;
+        let mut c = LinearCpg::with_gains(cmd, Gains::fixed(p.alpha, p.alpha, p.mu))
+            .map_err(FormationError::Cpg)?;
         c.set_state(CpgState {
             r: p.amplitudes,
             dr: [0.0; 3],
@@ -138,7 +134,7 @@ pub fn simulate_coupled_cpgs(
             phi: [phi1, phi1 + p.biases[0], phi1 + p.biases[1]],
             dphi: [p.omega; 3],
         })
-        .map_err(cpg_err)?;
+        .map_err(FormationError::Cpg)?;
         fish.push(c);
     }
     let steps = libm::round(t_end / dt).max(1.0);
@@ -182,7 +178,8 @@ pub fn simulate_coupled_cpgs(
                 }
                 delta = p.sign * p.gamma * (si * cc - ci * ss);
             }
-            f.step_corrected(dt, &[delta, 0.0, 0.0]).map_err(cpg_err)?;
+            f.step_corrected(dt, &[delta, 0.0, 0.0])
+                .map_err(FormationError::Cpg)?;
         }
         if (s + 1) % stride == 0 || s + 1 == steps {
             record((s + 1) as f64 * dt, &fish, &mut run);

@@ -72,9 +72,9 @@ pub enum FormationError {
         limit: usize,
     },
     /// The lower-level CPG (shoal-cpg) rejected its parameters (eq. 4.9).
-    #[cfg(feature = "alloc")]
+    #[cfg(feature = "std")]
     #[error("CPG: {0}")]
-    Cpg(alloc::string::String),
+    Cpg(#[from] shoal_cpg::CpgError),
 }
 
 /// Result alias of the crate.

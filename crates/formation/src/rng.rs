@@ -5,18 +5,13 @@
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 
-/// One SplitMix64 output for state `x` (Steele, Lea, Flood 2014).
-pub fn splitmix64(x: u64) -> u64 {
-    let mut z = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
-}
+/// One SplitMix64 output for state `x` ([`shoal_seed::splitmix64`]).
+pub use shoal_seed::splitmix64;
 
-/// The stream of run `run` at sweep point `point` under master `seed`.
+/// The stream of run `run` at sweep point `point` under master `seed`
+/// ([`shoal_seed::stream_key`]).
 pub fn stream(seed: u64, point: u64, run: u64) -> Xoshiro256PlusPlus {
-    let s = splitmix64(splitmix64(splitmix64(seed) ^ point) ^ run);
-    Xoshiro256PlusPlus::seed_from_u64(s)
+    Xoshiro256PlusPlus::seed_from_u64(shoal_seed::stream_key(seed, point, run))
 }
 
 /// `n` phases uniform in [0, 2 pi) (the initial condition of Fig. 4.4).

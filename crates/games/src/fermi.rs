@@ -72,21 +72,15 @@ fn clamp_k(kt: f64, k_min: f64, k_max: f64) -> f64 {
     }
 }
 
-/// SplitMix64's output function (the finaliser of Steele, Lea and Flood).
-#[inline]
-pub fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// SplitMix64's output function ([`shoal_seed::splitmix64`]).
+pub use shoal_seed::splitmix64;
 
 /// The seed of the random stream of run `run` at sweep point `point`,
 /// derived from the master `seed` by chained SplitMix64, so results do not
-/// depend on thread count or scheduling.
+/// depend on thread count or scheduling ([`shoal_seed::stream_key`]).
 #[inline]
 pub fn stream_seed(seed: u64, point: u64, run: u64) -> u64 {
-    splitmix64(splitmix64(splitmix64(seed) ^ point) ^ run)
+    shoal_seed::stream_key(seed, point, run)
 }
 
 /// How long one run lasts.

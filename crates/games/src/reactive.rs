@@ -283,7 +283,7 @@ impl StageGame {
         &self.base
     }
 
-    /// Expected mutual-cooperation rounds N_cc[i][j] per pairing.
+    /// Expected mutual-cooperation rounds N_cc\[i\]\[j\] per pairing.
     pub fn ncc(&self) -> &Matrix {
         &self.ncc
     }

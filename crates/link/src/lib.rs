@@ -6,7 +6,7 @@
 //! formation control (ch. 4). The thesis gives no wire format; this crate is
 //! ours, documented byte by byte in `docs/link-protocol.md`:
 //!
-//! - [`message`], [`frame`], [`decoder`], [`fixed`], [`budget`]: the `no_std`,
+//! - [`message`], [`frame`], [`decoder`], [`fixed`], [`budget`](mod@budget): the `no_std`,
 //!   heap-free codec (COBS framing with zero delimiters, CRC-16/MCRF4XX with a
 //!   per-message CRC_EXTRA, fixed-point payloads) and streaming decoder, usable
 //!   from firmware.
@@ -21,6 +21,20 @@
 //! virtual robot that `shoal robot` runs on a serial port
 //! (`shoal_fish::serve`) and the host-and-fish simulation on the simulated
 //! radio (`shoal_fish::simulate`) live there too.
+//!
+//! ```
+//! use shoal_link::{Decoder, MAX_WIRE, Message, Packet, SetGait};
+//! // The host (address 0) asks fish 1 to swim at 2.5 Hz straight ahead.
+//! let p = Packet::new(7, 0, 1, Message::SetGait(SetGait::new(2.5, 0.0)?));
+//! let mut wire = [0u8; MAX_WIRE];
+//! let n = p.encode(&mut wire)?;
+//! // The fish's streaming decoder gets the same packet back from the bytes.
+//! let mut d = Decoder::new();
+//! let mut got = Vec::new();
+//! d.feed_packets(&wire[..n], |q| got.push(q));
+//! assert_eq!(got, vec![p]);
+//! # Ok::<(), shoal_link::Error>(())
+//! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]

@@ -136,24 +136,11 @@ struct Delivery {
     bytes: Vec<u8>,
 }
 
-/// SplitMix64 step.
-pub fn splitmix64(state: &mut u64) -> u64 {
-    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    let mut z = *state;
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
+/// SplitMix64 step ([`shoal_seed::splitmix64_next`]).
+pub use shoal_seed::splitmix64_next as splitmix64;
 
 fn stream(seed: u64, a: u64, b: u64) -> Xoshiro256PlusPlus {
-    let mut s = seed;
-    let mut k = splitmix64(&mut s) ^ a.wrapping_mul(0xD1B5_4A32_D192_ED03);
-    let mut k2 = splitmix64(&mut k) ^ b.wrapping_mul(0x8CB9_2BA7_2F3D_8DD7);
-    let mut seed_bytes = [0u8; 32];
-    for c in seed_bytes.chunks_mut(8) {
-        c.copy_from_slice(&splitmix64(&mut k2).to_le_bytes());
-    }
-    Xoshiro256PlusPlus::from_seed(seed_bytes)
+    Xoshiro256PlusPlus::from_seed(shoal_seed::radio_seed_bytes(seed, a, b))
 }
 
 fn uniform(r: &mut Xoshiro256PlusPlus) -> f64 {

@@ -6,7 +6,7 @@
 //!
 //! `cargo run --release -p shoal-sim2d --example formation_report [duration_s]`
 
-use shoal_sim2d::formation_run::Estimator;
+use shoal_sim2d::Estimator;
 use shoal_sim2d::{FormationScenario, Quiet, Scenario, SimError};
 
 fn row(label: &str, fs: FormationScenario, duration: f64) -> Result<(), SimError> {

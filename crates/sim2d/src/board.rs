@@ -49,13 +49,9 @@ pub const HOST_ID: u8 = 0;
 /// `scenarios/speed_table_sim.toml`; a test keeps them equal).
 pub const DEFAULT_SPEED_TABLE_TOML: &str = include_str!("../data/speed_table_sim.toml");
 
-pub(crate) fn peer<E: std::fmt::Display>(what: &'static str) -> impl Fn(E) -> SimError {
-    move |e| SimError::Peer(format!("{what}: {e}"))
-}
-
 /// The shipped simulator-tuned speed table ([`DEFAULT_SPEED_TABLE_TOML`]).
 pub fn default_speed_table() -> Result<SimTable, SimError> {
-    SpeedTable::from_toml_str(DEFAULT_SPEED_TABLE_TOML).map_err(peer("cpg"))
+    Ok(SpeedTable::from_toml_str(DEFAULT_SPEED_TABLE_TOML)?)
 }
 
 /// The seed of a scenario's radio streams, from its master seed.
@@ -222,7 +218,7 @@ impl Pilot {
     /// number of microseconds).
     pub fn new(table: SimTable, dt: f64) -> Result<Self, SimError> {
         let dt_us = whole_us("dt", dt)?;
-        let ctl = Controller::new(fish_config(0, dt_us)?, table).map_err(peer("fish"))?;
+        let ctl = Controller::new(fish_config(0, dt_us)?, table)?;
         Ok(Self {
             ctl,
             dt_us: u64::from(dt_us),

@@ -66,7 +66,7 @@ pub struct Observation {
 // The random streams are shoal-control's (`shoal_control::random`), so
 // that a host controller in the tank draws the same numbers as the
 // simulator's seeding.
-pub use shoal_control::random::{normal, splitmix64, stream};
+pub(crate) use shoal_control::random::{normal, splitmix64, stream};
 
 /// The camera: keeps a short history per fish for the speed estimate.
 pub struct Camera {

@@ -46,9 +46,43 @@ pub enum SimError {
         /// The underlying error, formatted.
         msg: String,
     },
-    /// An error from a peer crate (CPG, formation, games, link), formatted.
+    /// The CPG or its transition layer (shoal-cpg) rejected a value.
+    #[error("cpg: {0}")]
+    Cpg(#[from] shoal_cpg::CpgError),
+    /// The formation model (shoal-formation) rejected a value.
+    #[error("formation: {0}")]
+    Formation(#[from] shoal_formation::FormationError),
+    /// A fish's on-board program (shoal-fish) rejected its configuration
+    /// or a command.
+    #[error("fish: {0}")]
+    Fish(#[from] shoal_fish::FishError),
+    /// The fish at link address `address` (software in the loop) rejected
+    /// its configuration.
+    #[error("fish {address}: {source}")]
+    FishAt {
+        /// The fish's link address.
+        address: u8,
+        /// Why.
+        source: shoal_fish::FishError,
+    },
+    /// The link (shoal-link: codec, session, radio, budget) failed.
+    #[error("link: {0}")]
+    Link(#[from] shoal_link::Error),
+    /// The host controller or its scenario (shoal-control) failed.
     #[error("{0}")]
-    Peer(String),
+    Control(#[from] shoal_control::ControlError),
+    /// A camera frame could not be encoded as a pose datagram.
+    #[error("camera: {0}")]
+    Camera(#[from] shoal_control::poses::PoseReject),
+    /// The MCAP log could not be written (Foxglove's SDK).
+    #[error("MCAP log: {0}")]
+    Log(#[from] foxglove::FoxgloveError),
+    /// The live view could not start.
+    #[error("{0}")]
+    Live(#[from] shoal_link::live::LiveError),
+    /// APSO gait tuning failed (its settings, or a simulation it ran).
+    #[error("apso: {0}")]
+    Tune(Box<shoal_cpg::apso::ApsoError<SimError>>),
 }
 
 impl SimError {

@@ -33,7 +33,7 @@ use shoal_link::{
     Ack, AckResult, BROADCAST, Decoder, MAX_WIRE, Message, Mode, Packet, Phase, SetGait,
 };
 
-use crate::board::{Controller, HOST_ID, SimTable, command_in_force, peer};
+use crate::board::{Controller, HOST_ID, SimTable, command_in_force};
 use crate::error::SimError;
 use crate::world::World;
 
@@ -210,7 +210,7 @@ impl Fleet {
                     format!("fish {i} must have address {} under host 0", i + 1),
                 ));
             }
-            let ctl = Controller::new(*c, table.clone()).map_err(peer("fish"))?;
+            let ctl = Controller::new(*c, table.clone())?;
             boards.push(Board {
                 mode: ctl.mode(),
                 ctl,
@@ -221,10 +221,10 @@ impl Fleet {
                 phases_received: 0,
             });
         }
-        let host = Session::new(SessionConfig::new(HOST_ID, Mode::Host)).map_err(peer("link"))?;
+        let host = Session::new(SessionConfig::new(HOST_ID, Mode::Host))?;
         Ok(Self {
             boards,
-            radio: SimRadio::new(n + 1, radio.clone()).map_err(peer("link"))?,
+            radio: SimRadio::new(n + 1, radio.clone())?,
             summary: LinkSummary {
                 baud: radio.baud,
                 ..LinkSummary::default()
@@ -352,8 +352,7 @@ impl Fleet {
             self.radio.send(node, &self.buf[..len], now_ns)
         } else {
             self.radio.send(node, &self.tx[..len], now_ns)
-        }
-        .map_err(peer("link"))?;
+        }?;
         let waited = end.saturating_sub(self.air_ns(len) + now_ns) as f64 * 1e-6;
         self.summary.max_queue_ms = self.summary.max_queue_ms.max(waited);
         self.summary.bytes_sent += len as u64;
@@ -474,7 +473,7 @@ impl Fleet {
             burst += air;
             acks += ack;
             self.queue.pop_front();
-            let len = p.encode(&mut self.buf).map_err(peer("link"))?;
+            let len = p.encode(&mut self.buf)?;
             self.summary.host_frames += 1;
             if p.message.is_command() {
                 let dst = usize::from(p.header.dst);
@@ -645,7 +644,7 @@ pub fn worst_case_load(
 ) -> Result<f64, SimError> {
     let mut cfg = shoal_link::budget::BudgetConfig::new(baud, fish as u32);
     cfg.heartbeat_hz = 1.0;
-    let b = shoal_link::budget::budget(&cfg).map_err(peer("link"))?;
+    let b = shoal_link::budget::budget(&cfg)?;
     let commands = fish as f64 * (set_gait_bytes() + ack_bytes()) as f64 / camera_period;
     let phases = fish as f64 * phase_hz * b.phase_frame_bytes as f64;
     Ok((b.heartbeat_bytes_per_s + commands + phases) / b.bytes_per_s)

@@ -7,7 +7,7 @@
 //! observations become a [`shoal_control::Frame`] (fish i has link address
 //! i + 1; time stamps are the simulated clock in µs, so a run is as
 //! deterministic as the physics), the controller steps on it and on the
-//! fleet's [`Telemetry`], and its commands go out through
+//! fleet's [`Telemetry`](shoal_control::Telemetry), and its commands go out through
 //! [`Fleet::command`] (SET_GAIT, or STOP as nu = 0). The fleet sends a
 //! command only when it differs from the last one sent to that fish, as
 //! `shoal control`'s radio deduplicates. The controller's events become run
@@ -21,7 +21,7 @@ use shoal_control::{Addressed, Command, Controller, Frame, Observation, Pose, Pr
 use crate::camera;
 use crate::error::SimError;
 use crate::fleet::Fleet;
-use crate::run::{Event, RunOutput};
+use crate::output::{Event, RunOutput};
 use crate::world::World;
 
 /// The link address of fish index `i` (the fleet numbers fish 1, 2, ...).

@@ -38,7 +38,7 @@ pub use shoal_link::mcap_log::{LinkPacket, Time};
 use shoal_link::mcap_log::{PACKET_SCHEMA_NAME, json_channel};
 
 use crate::error::SimError;
-use crate::run::{FishFrame, RunOutput};
+use crate::output::{FishFrame, RunOutput};
 
 /// The MCAP profile of the simulator's logs (the project's one profile,
 /// [`shoal_link::mcap_log::PROFILE`]).
@@ -89,7 +89,7 @@ pub struct CameraObservation {
     /// Observation minus true head position, m (x, y), when a logged frame
     /// falls on the camera frame; null otherwise.
     pub position_error: Option<[f64; 2]>,
-    /// Observed minus true heading, rad (wrapped to (-pi, pi]), when a
+    /// Observed minus true heading, rad (wrapped to [-pi, pi)), when a
     /// logged frame falls on the camera frame; null otherwise.
     pub heading_error: Option<f64>,
 }
@@ -118,7 +118,7 @@ fn stamp(t: u64) -> Option<Timestamp> {
 }
 
 fn fox(e: foxglove::FoxgloveError) -> SimError {
-    SimError::Peer(format!("MCAP log: {e}"))
+    SimError::Log(e)
 }
 
 fn rgba(r: f64, g: f64, b: f64, a: f64) -> Option<Color> {
@@ -201,11 +201,7 @@ fn kv(key: &str, value: String) -> KeyValuePair {
     }
 }
 
-fn wrap(a: f64) -> f64 {
-    let tau = std::f64::consts::TAU;
-    let r = a.rem_euclid(tau);
-    if r > std::f64::consts::PI { r - tau } else { r }
-}
+use shoal_control::steer::wrap_pi as wrap;
 
 /// Trail length in the scene (frames).
 const TRAIL: usize = 250;
@@ -339,7 +335,7 @@ impl<W: Write + Seek + Send + 'static> SimLog<W> {
         let live = match live {
             Some(addr) => Some(
                 shoal_link::live::LiveServer::start(&ctx, addr, "shoal sim")
-                    .map_err(|e| SimError::Peer(e.to_string()))?,
+                    .map_err(SimError::Live)?,
             ),
             None => None,
         };
@@ -441,7 +437,7 @@ pub fn write_mcap<W: Write + Seek + Send + 'static>(out: &RunOutput, w: W) -> Re
     };
     let log = SimLog::new(Some(w), None, &meta)?;
     log.finish(out)?
-        .ok_or_else(|| SimError::Peer("MCAP log: no writer".into()))
+        .ok_or_else(|| SimError::param("mcap", "the log had no writer"))
 }
 
 /// Logs frame `fi` of `out`: the transforms, fish states, formation phases,
@@ -548,8 +544,7 @@ impl Merge {
                         self.ev += 1;
                     } else if tx == Some(t) {
                         let (at, p) = &out.link_tx[self.tx];
-                        let packet = LinkPacket::new(*at, p)
-                            .map_err(|e| SimError::Peer(format!("link: {e}")))?;
+                        let packet = LinkPacket::new(*at, p)?;
                         ch.link_tx.log_with_time(&packet, *at);
                         self.tx += 1;
                     } else {
@@ -571,7 +566,7 @@ fn nfish_of(out: &RunOutput) -> usize {
     out.frames.first().map(|f| f.fish.len()).unwrap_or(0)
 }
 
-fn log_event(ch: &Channels, e: &crate::run::Event) {
+fn log_event(ch: &Channels, e: &crate::output::Event) {
     let level = if e.kind == "timeout" || e.kind == "warning" {
         log::Level::Warning
     } else {

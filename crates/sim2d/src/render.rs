@@ -3,7 +3,7 @@
 
 use crate::error::SimError;
 use crate::hydro::V2;
-use crate::run::RunOutput;
+use crate::output::RunOutput;
 
 const PALETTE: [[u8; 3]; 8] = [
     [31, 119, 180],

@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use crate::board::{BoardParams, RadioParams, SimTable, radio_seed, whole_us};
 use crate::camera::CameraParams;
 use crate::error::SimError;
-use crate::formation_run::FormationScenario;
+use crate::formation_config::FormationScenario;
 use crate::params::{FishParams, non_negative, positive};
 use crate::world::{ObstacleParams, TankParams};
 

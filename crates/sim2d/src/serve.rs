@@ -67,8 +67,8 @@ use shoal_link::{Decoder, MAX_WIRE, Mode, Packet};
 use crate::board::{Controller, SimTable, command_in_force, default_speed_table, fish_config};
 use crate::camera::{Camera, CameraParams, stream};
 use crate::error::SimError;
+use crate::output::{Event, FishFrame, Frame, RunOutput, Summary};
 use crate::params::FishParams;
-use crate::run::{Event, FishFrame, Frame, RunOutput, Summary};
 use crate::world::{ObstacleParams, Pose2, TankParams, World};
 
 /// Default physics step, s (the obstacle scenarios' 2 ms, docs/sim2d.md).
@@ -182,7 +182,7 @@ impl ServeConfig {
 /// A served formation's on-board settings, derived from the scenario.
 #[derive(Debug, Clone)]
 struct ServedFormation {
-    tdma: crate::formation_run::Tdma,
+    tdma: crate::formation_config::Tdma,
     estimator: shoal_fish::Estimator,
     gamma: f64,
     /// First-joint phase of each fish at the start, rad.
@@ -215,7 +215,7 @@ fn served_formation(
             format!("must be in (0, 100] Hz, got {}", c.rate),
         ));
     }
-    let fs = crate::formation_run::FormationScenario {
+    let fs = crate::formation_config::FormationScenario {
         diamond: p.diamond.clone(),
         freq: p.freq,
         gamma: c.gamma,
@@ -402,10 +402,7 @@ pub struct Operator {
     pub tolerance_rad: f64,
 }
 
-fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    (a + std::f64::consts::PI).rem_euclid(t) - std::f64::consts::PI
-}
+use shoal_control::steer::wrap_pi as wrap;
 
 impl Operator {
     /// The rule for an obstacle `thickness` m thick whose gap pose is
@@ -842,7 +839,7 @@ impl Server {
     /// scenario, a fish that does not fit the tank, a pty or socket that
     /// cannot be opened, a link path taken) comes before anything runs.
     pub fn new(scenario: &Scenario, cfg: ServeConfig) -> Result<Self, SimError> {
-        let control = |e: shoal_control::ControlError| SimError::Peer(e.to_string());
+        let control = SimError::Control;
         scenario.validate().map_err(control)?;
         let dt_us = u64::from(crate::board::whole_us("dt", cfg.dt)?);
         let mut world = World::new(cfg.dt)?;
@@ -956,8 +953,10 @@ impl Server {
                 c.phase_offset_us = sf.tdma.start_us + i as u32 * sf.tdma.slot_us;
                 c.phase_bits = 16;
             }
-            let fish_err =
-                |e: shoal_fish::FishError| SimError::Peer(format!("fish {}: {e}", f.address));
+            let fish_err = |source: shoal_fish::FishError| SimError::FishAt {
+                address: f.address,
+                source,
+            };
             let mut ctl = Controller::new(c, table.clone()).map_err(fish_err)?;
             if let Some(sf) = &formation {
                 ctl.shift_phases(sf.phases[i]).map_err(fish_err)?;
@@ -1223,7 +1222,7 @@ impl Server {
             fish,
             obstacle,
         };
-        let bytes = encode_datagram(&frame).map_err(|e| SimError::Peer(format!("camera: {e}")))?;
+        let bytes = encode_datagram(&frame)?;
         self.max_datagram = self.max_datagram.max(bytes.len());
         match self.socket.send_to(&bytes, self.cfg.poses_to) {
             Ok(_) => self.frames_sent += 1,

@@ -115,7 +115,7 @@ pub fn fixed_table(
     amplitudes: [f64; 3],
     biases: [f64; 2],
 ) -> Result<SimTable, SimError> {
-    let peer = |e: shoal_cpg::CpgError| SimError::Peer(format!("cpg: {e}"));
+    let peer = SimError::Cpg;
     let (a, b) = if freq >= 3.0 {
         (freq - 0.01, freq)
     } else {
@@ -255,7 +255,7 @@ pub fn tune(
             apso.seed = crate::camera::splitmix64(s.seed ^ crate::camera::splitmix64(k as u64));
             let r = apso
                 .run(|x: &[f64]| gait_speed(params, freq, x, s))
-                .map_err(|e| SimError::Peer(format!("apso: {e:?}")))?;
+                .map_err(|e| SimError::Tune(Box::new(e)))?;
             progress(k);
             let p = &r.best_position;
             Ok(TunedRow {
@@ -272,7 +272,7 @@ pub fn tune(
 
 /// The tuned rows as a speed table (provenance "tuned").
 pub fn to_table(rows: &[TunedRow]) -> Result<SimTable, SimError> {
-    let peer = |e: shoal_cpg::CpgError| SimError::Peer(format!("cpg: {e}"));
+    let peer = SimError::Cpg;
     let r: Result<Vec<_>, _> = rows
         .iter()
         .map(|r| SpeedRow::new(r.freq, r.amplitudes, r.biases, Provenance::Tuned))

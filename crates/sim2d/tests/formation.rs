@@ -7,7 +7,8 @@ use shoal_formation::cpg::{CoupledCpgParams, simulate_coupled_cpgs};
 use shoal_formation::dynamics::{PhaseModel, SimOptions, simulate};
 use shoal_formation::math::{antiphase_error, wrap_2pi};
 use shoal_formation::{Formation, Integrator};
-use shoal_sim2d::formation_run::{Estimator, neighbour_pairs};
+use shoal_sim2d::Estimator;
+use shoal_sim2d::formation_run::neighbour_pairs;
 use shoal_sim2d::{
     FormationScenario, FormationSummary, Kind, Quiet, RunOutput, Scenario, TankParams,
 };

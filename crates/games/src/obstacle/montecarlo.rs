@@ -11,9 +11,8 @@
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
-use rand_xoshiro::SplitMix64;
 use rand_xoshiro::Xoshiro256PlusPlus;
-use rand_xoshiro::rand_core::{Rng, SeedableRng};
+use rand_xoshiro::rand_core::SeedableRng;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -24,8 +23,7 @@ use crate::GamesError;
 /// The 64-bit key of unit (point, run) under master seed `seed`:
 /// `k = m(m(m(seed) ^ point) ^ run)` with m one SplitMix64 step.
 pub fn unit_seed(seed: u64, point: u64, run: u64) -> u64 {
-    let m = |x: u64| SplitMix64::seed_from_u64(x).next_u64();
-    m(m(m(seed) ^ point) ^ run)
+    shoal_seed::stream_key(seed, point, run)
 }
 
 /// The random stream of unit (point, run): xoshiro256++ seeded (through

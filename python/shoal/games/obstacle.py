@@ -18,18 +18,24 @@ so :func:`evolve` with ``run=r`` reproduces run ``r`` of :func:`run` (and of
 
 from __future__ import annotations
 
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _shoal
+from .. import _shoal
+
+if TYPE_CHECKING:
+    from .._shoal import ChangedTaskCase, FixedTaskCase, ObstacleFit, ObstacleRunRecord, ObstacleTrace
 
 __all__ = [
     "BETA",
     "SWEEP_N",
     "SWEEP_LAMBDAS",
     "SWEEP_THRESHOLD_FRACS",
+    "SWEEP_RUNS",
+    "SIM_TASKS",
+    "EXPERIMENT_TASKS",
     "TABLE_6_2",
     "TABLE_6_3",
     "success_probability",
@@ -49,31 +55,25 @@ __all__ = [
     "min_acceptable_beta",
 ]
 
+# The presets are the Rust engine's (``shoal_games::obstacle::experiments``).
 #: The steepness of eq. (6.2) chosen in section 6.3.2.
-BETA: float = 10.0
+BETA: float = _shoal.OBSTACLE_BETA
 #: Group sizes of the statistical sweep (section 6.4.2).
-SWEEP_N: Tuple[int, ...] = (2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 20, 30)
-#: Update rates of the sweep.
-SWEEP_LAMBDAS: Tuple[float, ...] = tuple(k / 10 for k in range(1, 10))
-#: T / N of the sweep.
-SWEEP_THRESHOLD_FRACS: Tuple[float, ...] = tuple(k / 10 for k in range(1, 11))
+SWEEP_N: Tuple[int, ...] = tuple(_shoal.OBSTACLE_SWEEP_N)
+#: Update rates of the sweep (0.1 .. 0.9).
+SWEEP_LAMBDAS: Tuple[float, ...] = tuple(_shoal.OBSTACLE_SWEEP_LAMBDAS)
+#: T / N of the sweep (0.1 .. 1.0).
+SWEEP_THRESHOLD_FRACS: Tuple[float, ...] = tuple(_shoal.OBSTACLE_SWEEP_THRESHOLD_FRACS)
+#: Runs per point of the statistical sweep.
+SWEEP_RUNS: int = _shoal.OBSTACLE_SWEEP_RUNS
+#: Tasks per evolution in the simulations (section 6.2.2).
+SIM_TASKS: int = _shoal.OBSTACLE_SIM_TASKS
+#: Tasks per evolution in the robot experiments (section 6.2.2).
+EXPERIMENT_TASKS: int = _shoal.OBSTACLE_EXPERIMENT_TASKS
 #: Table 6.2 as printed: (T, SSE, R-square, RMSE) of obstacles 1-3 at beta = 10.
-TABLE_6_2: Tuple[Tuple[float, float, float, float], ...] = (
-    (1.972, 4.974e-9, 1.0, 3.097e-5),
-    (2.801, 1.108e-7, 1.0, 0.0001489),
-    (4.818, 7.779e-8, 1.0, 0.0001247),
-)
+TABLE_6_2: Tuple[Tuple[float, float, float, float], ...] = tuple(_shoal.OBSTACLE_TABLE_6_2)
 #: Table 6.3 (robot experiments): (N, obstacle, mean n_C, mean n_B, success rate).
-TABLE_6_3: Tuple[Tuple[int, int, float, float, float], ...] = (
-    (2, 1, 1.93, 0.4158, 0.41),
-    (3, 1, 2.75, 0.9109, 0.86),
-    (4, 1, 2.88, 1.6949, 0.87),
-    (5, 1, 3.37, 2.2673, 0.91),
-    (3, 2, 2.75, 0.5545, 0.56),
-    (4, 2, 3.10, 0.7723, 0.66),
-    (5, 2, 3.96, 0.9109, 0.76),
-    (5, 3, 4.79, 0.6931, 0.69),
-)
+TABLE_6_3: Tuple[Tuple[int, int, float, float, float], ...] = tuple(_shoal.OBSTACLE_TABLE_6_3)
 
 Schedule = List[Tuple[int, float]]
 
@@ -98,7 +98,7 @@ def schedule(
     """
     given = sum(x is not None for x in (threshold, threshold_frac, segments))
     if given > 1:
-        from .errors import ParameterError
+        from ..errors import ParameterError
 
         raise ParameterError("give only one of threshold, threshold_frac, segments")
     if segments is not None:
@@ -112,11 +112,7 @@ def schedule(
 
 def changed_schedule(n: int = 10) -> Schedule:
     """Section 6.4.3 (errata 3): T = 0.1N for tasks 1-2000, 0.9N for 2001-4000, 0.1N after."""
-    return [(1, 0.1 * n), (2001, 0.9 * n), (4001, 0.1 * n)]
-
-
-def _opts(**kw: Any) -> Dict[str, Any]:
-    return {k: v for k, v in kw.items() if v is not None}
+    return _shoal.obstacle_changed_schedule(n)
 
 
 def evolve(
@@ -126,13 +122,13 @@ def evolve(
     *,
     threshold_frac: Optional[float] = None,
     segments: Optional[Sequence[Tuple[int, float]]] = None,
-    tasks: int = 10_000,
+    tasks: int = SIM_TASKS,
     seed: int = 0,
     run: int = 0,
     beta: float = BETA,
     initial: Optional[Sequence[float]] = None,
     literal: bool = False,
-) -> Dict[str, Any]:
+) -> ObstacleTrace:
     """One evolution with full per-task records (Figs. 6.13-6.18, 6.35-6.37).
 
     Returns a dict of numpy arrays: ``personalities`` (tasks x N, after each
@@ -144,10 +140,9 @@ def evolve(
     """
     sched = schedule(n, threshold, threshold_frac, segments)
     init = None if initial is None else [float(s) for s in initial]
-    out: Dict[str, Any] = _shoal.obstacle_evolve(
-        n, lam, sched, tasks, _opts(seed=seed, run=run, beta=beta, initial=init, literal=literal)
+    return _shoal.obstacle_evolve(
+        n, lam, sched, tasks, seed=seed, run=run, beta=beta, initial=init, literal=literal
     )
-    return out
 
 
 def run(
@@ -157,22 +152,21 @@ def run(
     *,
     threshold_frac: Optional[float] = None,
     segments: Optional[Sequence[Tuple[int, float]]] = None,
-    tasks: int = 10_000,
-    runs: int = 100,
+    tasks: int = SIM_TASKS,
+    runs: int = SWEEP_RUNS,
     seed: int = 0,
     beta: float = BETA,
     initial: Optional[Sequence[float]] = None,
     threads: Optional[int] = None,
-) -> Dict[str, Any]:
+) -> ObstacleRunRecord:
     """Means over ``runs`` evolutions of one point: ``n_c``, ``n_b``,
     ``n_c_frac``, ``n_b_frac``, ``mean_s``, ``success_rate`` and their 95 %
     confidence half-widths over runs in ``ci95``."""
     sched = schedule(n, threshold, threshold_frac, segments)
     init = None if initial is None else [float(s) for s in initial]
-    out: Dict[str, Any] = _shoal.obstacle_run(
-        n, lam, sched, tasks, runs, _opts(seed=seed, beta=beta, initial=init, threads=threads)
+    return _shoal.obstacle_run(
+        n, lam, sched, tasks, runs, seed=seed, beta=beta, initial=init, threads=threads
     )
-    return out
 
 
 def sweep(
@@ -180,8 +174,8 @@ def sweep(
     lambdas: Sequence[float] = SWEEP_LAMBDAS,
     threshold_fracs: Sequence[float] = SWEEP_THRESHOLD_FRACS,
     *,
-    tasks: int = 10_000,
-    runs: int = 100,
+    tasks: int = SIM_TASKS,
+    runs: int = SWEEP_RUNS,
     seed: int = 0,
     beta: float = BETA,
     threads: Optional[int] = None,
@@ -194,13 +188,15 @@ def sweep(
     ``total_tasks`` describe the run. The defaults are the thesis's sweep
     (1.08e9 tasks).
     """
-    raw: Dict[str, Any] = _shoal.obstacle_sweep(
+    raw = _shoal.obstacle_sweep(
         [int(n) for n in ns],
         [float(x) for x in lambdas],
         [float(x) for x in threshold_fracs],
         tasks,
         runs,
-        _opts(seed=seed, beta=beta, threads=threads),
+        seed=seed,
+        beta=beta,
+        threads=threads,
     )
     shape = (len(ns), len(lambdas), len(threshold_fracs))
     out: Dict[str, Any] = {}
@@ -212,22 +208,14 @@ def sweep(
     return out
 
 
-def fixed_tasks() -> List[Dict[str, Any]]:
+def fixed_tasks() -> List[FixedTaskCase]:
     """Settings of Figs. 6.13-6.18: N = 10, T/N in {0.1, 0.4, 0.9}, lambda in {0.4, 0.9}."""
-    figs = iter(["6.13", "6.14", "6.15", "6.16", "6.17", "6.18"])
-    return [
-        {"figure": next(figs), "n": 10, "lam": lam, "threshold": tf * 10, "tasks": 10_000}
-        for tf in (0.1, 0.4, 0.9)
-        for lam in (0.4, 0.9)
-    ]
+    return _shoal.obstacle_fixed_tasks()
 
 
-def changed_tasks() -> List[Dict[str, Any]]:
+def changed_tasks() -> List[ChangedTaskCase]:
     """Settings of Figs. 6.35-6.37: N = 10, the changed schedule, lambda in {0.1, 0.4, 0.9}."""
-    return [
-        {"figure": f, "n": 10, "lam": lam, "segments": changed_schedule(10), "tasks": 10_000}
-        for f, lam in (("6.35", 0.1), ("6.36", 0.4), ("6.37", 0.9))
-    ]
+    return _shoal.obstacle_changed_tasks()
 
 
 def table_6_1() -> List[Tuple[str, List[float], List[float]]]:
@@ -242,15 +230,14 @@ def parse_table(text: str) -> List[Tuple[str, List[float], List[float]]]:
     return rows
 
 
-def fit(n_c: Sequence[float], rates: Sequence[float], beta: float = BETA, label: str = "") -> Dict[str, Any]:
+def fit(n_c: Sequence[float], rates: Sequence[float], beta: float = BETA, label: str = "") -> ObstacleFit:
     """Least-squares T of eq. (6.2) at fixed beta: ``T``, ``sse``, ``r2``, ``rmse`` (section 6.3.2)."""
-    out: Dict[str, Any] = _shoal.obstacle_fit([float(x) for x in n_c], [float(r) for r in rates], beta, label)
-    return out
+    return _shoal.obstacle_fit([float(x) for x in n_c], [float(r) for r in rates], beta, label)
 
 
 def fit_table(
     tables: Optional[List[Tuple[str, List[float], List[float]]]] = None, beta: float = BETA
-) -> List[Dict[str, Any]]:
+) -> List[ObstacleFit]:
     """Table 6.2: the fit of every obstacle (default Table 6.1)."""
     rows = table_6_1() if tables is None else tables
     return [fit(n, r, beta, label) for label, n, r in rows]
@@ -261,11 +248,10 @@ def experimental_setting(runs: int = 1000, seed: int = 0, beta: float = BETA) ->
     tasks, T from the fit of Table 6.1; each entry holds the model's means
     (over ``runs``) and the thesis's measured values."""
     ts = [f["T"] for f in fit_table(beta=beta)]
-    out = []
+    out: List[Dict[str, Any]] = []
     for point, (n, ob, nc, nb, sr) in enumerate(TABLE_6_3):
-        r = run(n, 0.9, ts[ob - 1], tasks=100, runs=runs, seed=seed + point, beta=beta)
-        r.update({"obstacle": ob, "thesis": {"n_c": nc, "n_b": nb, "success_rate": sr}})
-        out.append(r)
+        r = run(n, 0.9, ts[ob - 1], tasks=EXPERIMENT_TASKS, runs=runs, seed=seed + point, beta=beta)
+        out.append({**r, "obstacle": ob, "thesis": {"n_c": nc, "n_b": nb, "success_rate": sr}})
     return out
 
 

@@ -22,23 +22,26 @@ or a sequence of names and ``(u, p, q)`` triples.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
 
-from . import _shoal
-from .errors import ParameterError, ParseError
+from .. import _shoal
+from ..errors import ParameterError, ParseError
+
+if TYPE_CHECKING:
+    from .._shoal import CorrelatedRecord, RestSetRecord
 
 FloatArray = npt.NDArray[np.float64]
 Strategies = Union[str, Sequence[Union[str, Tuple[float, float, float]]]]
 
-#: ALLC s_C = (1, 1, 1).
-ALLC: Tuple[float, float, float] = (1.0, 1.0, 1.0)
+#: ALLC s_C = (1, 1, 1) (shoal-games' ``reactive::ALLC``).
+ALLC: Tuple[float, float, float] = _shoal.GAMES_ALLC
 #: TFT s_T = (1, 1, 0).
-TFT: Tuple[float, float, float] = (1.0, 1.0, 0.0)
+TFT: Tuple[float, float, float] = _shoal.GAMES_TFT
 #: STFT s_ST = (0, 1, 0).
-STFT: Tuple[float, float, float] = (0.0, 1.0, 0.0)
+STFT: Tuple[float, float, float] = _shoal.GAMES_STFT
 #: The thesis's strategies of eq. (5.7).
 THESIS_STRATEGIES = "ALLC,TFT,STFT"
 
@@ -144,7 +147,7 @@ class RestPoint:
         return self.vertices[0]
 
 
-def _rest(d: Dict[str, Any]) -> RestPoint:
+def _rest(d: RestSetRecord) -> RestPoint:
     return RestPoint(
         kind=d["kind"],
         cls=d["class"],
@@ -201,7 +204,7 @@ def nash_equilibria(a: Any, b: Optional[Any] = None) -> List[NashComponent]:
     return out
 
 
-def correlated_equilibrium(a: Any, b: Optional[Any] = None, objective: str = "max") -> Dict[str, Any]:
+def correlated_equilibrium(a: Any, b: Optional[Any] = None, objective: str = "max") -> CorrelatedRecord:
     """The welfare-maximising (``"max"``) or -minimising CE: ``p``, ``payoffs``, ``welfare``."""
     am = _mat(a)
     bm = np.ascontiguousarray(am.T) if b is None else _mat(b)
@@ -257,14 +260,14 @@ def table_5_1(
     d = _shoal.games_table(
         _spec(strategies), b, c, _uint("m", m, 1, 2**32 - 1), k_min, k_max, _uint("grid", grid)
     )
-    for r in d["rows"]:
-        r["rest_points"] = [_rest(x) for x in r["rest_points"]]
-    return d
+    out: Dict[str, Any] = dict(d)
+    out["rows"] = [{**r, "rest_points": [_rest(x) for x in r["rest_points"]]} for r in d["rows"]]
+    return out
 
 
 def thesis_etas() -> FloatArray:
     """The learning coefficients of Fig. 5.3: 1.0 to 3.0 in steps of 0.05."""
-    return 1.0 + np.arange(41) / 20.0
+    return np.array(_shoal.GAMES_THESIS_ETAS, dtype=np.float64)
 
 
 @dataclass(frozen=True)
