@@ -1,0 +1,481 @@
+//! The passes over the nodes: sine/cosine tables, the neighbour gather
+//! plan, the right-hand side of eq. (4.4) and the fused RK4 stage, each
+//! dispatched to pulp's SIMD targets and split in chunks (serial or
+//! rayon).
+
+use alloc::vec;
+use alloc::vec::Vec;
+
+#[cfg(feature = "std")]
+use super::PARALLEL_MIN;
+use super::{CHUNK, Parallelism, PhaseModel};
+use crate::math::{BLOCK, sincos_block};
+use crate::onboard::velocity_from_sums;
+
+/// A pass over one chunk of nodes. `run` is always inlined, so that under
+/// `std` it is compiled inside pulp's AVX2 / AVX-512 dispatch targets and
+/// auto-vectorized for them. Rust never contracts `a * b + c` into an FMA
+/// on its own and the explicit fused multiply-adds of [`crate::math`] are
+/// correctly rounded, so every instruction set gives the same bits.
+pub(super) trait Kernel {
+    fn run(self);
+}
+
+#[cfg(feature = "std")]
+pub(super) struct Dispatch<K>(K);
+
+#[cfg(feature = "std")]
+impl<K: Kernel> pulp::WithSimd for Dispatch<K> {
+    type Output = ();
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        self.0.run();
+    }
+}
+
+/// Runs a kernel with the best instruction set of the CPU (std) or the
+/// baseline (no_std).
+#[inline(always)]
+pub(super) fn dispatch<K: Kernel>(k: K) {
+    #[cfg(feature = "std")]
+    pulp::Arch::new().dispatch(Dispatch(k));
+    #[cfg(not(feature = "std"))]
+    k.run();
+}
+
+/// The sine and cosine of every phase, as two arrays (structure of arrays,
+/// so that both the contiguous and the gathered neighbour reads are plain
+/// vector loads). Their length is the smallest power of two above n, and
+/// the entries from n on stay zero: every gathered index is masked with
+/// `len - 1`, which leaves valid indices alone, sends the padding sentinel
+/// n to a zero, and lets the compiler drop the bounds check in the gather.
+#[derive(Debug, Clone)]
+pub(super) struct Tables {
+    pub(super) sin: Vec<f64>,
+    pub(super) cos: Vec<f64>,
+}
+
+impl Tables {
+    pub(super) fn new(n: usize) -> Self {
+        let len = (n + 1).next_power_of_two();
+        Self {
+            sin: vec![0.0; len],
+            cos: vec![0.0; len],
+        }
+    }
+}
+
+pub(super) struct SincosChunk<'a> {
+    pub(super) x: &'a [f64],
+    pub(super) sin: &'a mut [f64],
+    pub(super) cos: &'a mut [f64],
+}
+
+impl Kernel for SincosChunk<'_> {
+    #[inline(always)]
+    fn run(self) {
+        for ((xb, sb), cb) in self
+            .x
+            .chunks(BLOCK)
+            .zip(self.sin.chunks_mut(BLOCK))
+            .zip(self.cos.chunks_mut(BLOCK))
+        {
+            sincos_block(xb, sb, cb);
+        }
+    }
+}
+
+/// `tables = (sin x, cos x)` for the first `x.len()` entries.
+pub(super) fn sincos_pass(x: &[f64], tables: &mut Tables, par: Parallelism) {
+    let n = x.len();
+    let (sin, cos) = (&mut tables.sin[..n], &mut tables.cos[..n]);
+    for_chunks!(par, n, (sin, cos), |c, (sin, cos)| {
+        let xs = &x[c * CHUNK..c * CHUNK + sin.len()];
+        dispatch(SincosChunk { x: xs, sin, cos });
+    });
+}
+
+/// How a [`Segment`] reads the k-th neighbour of each of its nodes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) enum Read {
+    /// Node i's neighbour is i + offset for every node of the segment: one
+    /// contiguous, vectorized read.
+    Offset(i64),
+    /// Arbitrary neighbours, gathered one by one.
+    Gather,
+    /// Padding (the nodes have fewer than k + 1 neighbours): nothing is
+    /// read, as in the CSR form.
+    Skip,
+}
+
+/// Smallest graph that gets a [`GatherPlan`]; smaller ones (where walking
+/// the plan costs more than it saves) use the CSR rows.
+pub(super) const PLAN_MIN: usize = 2 * BLOCK;
+
+/// Shortest run of a common offset that [`gather_plan`] reads contiguously.
+pub(super) const MIN_RUN: usize = 8;
+
+/// A run of nodes `start..end` whose k-th padded-row entries are read the
+/// same way.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(super) struct Segment {
+    pub(super) start: u32,
+    pub(super) end: u32,
+    pub(super) read: Read,
+}
+
+/// The gather plan of padded rows: for each column k, the segments
+/// covering 0..n in order. On a diamond lattice the same-column neighbours
+/// i - 1, i + 1 and the front-left neighbour are common offsets over whole
+/// columns, so almost every read is contiguous.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub(super) struct GatherPlan {
+    pub(super) segments: Vec<Segment>,
+    /// Column k's segments are `segments[first[k]..first[k + 1]]`.
+    pub(super) first: Vec<usize>,
+}
+
+/// Builds the [`GatherPlan`] of padded rows of width `width` over n nodes
+/// (n < 2^31, as the graph guarantees with its u32 indices).
+pub(super) fn gather_plan(width: usize, rows: &[u32], n: usize) -> GatherPlan {
+    let mut plan = GatherPlan {
+        segments: Vec::new(),
+        first: vec![0],
+    };
+    for k in 0..width {
+        // How node i's k-th entry would be read on its own.
+        let kind = |i: usize| {
+            let j = rows[i * width + k] as usize;
+            if j >= n {
+                Read::Skip
+            } else {
+                Read::Offset(j as i64 - i as i64)
+            }
+        };
+        let column_start = plan.segments.len();
+        let segments = &mut plan.segments;
+        let mut i = 0;
+        while i < n {
+            let d = kind(i);
+            let mut e = i + 1;
+            while e < n && kind(e) == d {
+                e += 1;
+            }
+            // Short runs of a common offset are gathered.
+            let read = match d {
+                Read::Offset(_) if e - i < MIN_RUN => Read::Gather,
+                d => d,
+            };
+            let merge = read == Read::Gather
+                && segments.len() > column_start
+                && segments.last().is_some_and(|l| l.read == Read::Gather);
+            match segments.last_mut() {
+                Some(last) if merge => last.end = e as u32,
+                _ => segments.push(Segment {
+                    start: i as u32,
+                    end: e as u32,
+                    read,
+                }),
+            }
+            i = e;
+        }
+        plan.first.push(plan.segments.len());
+    }
+    plan
+}
+
+/// Block size of the passes over small graphs, whose scratch arrays are
+/// cheaper to set up than [`BLOCK`]-sized ones.
+pub(super) const SMALL: usize = 32;
+
+/// Scratch of one block of up to `M` nodes: stage state, derivative and
+/// the neighbour sums. Every entry is written before it is read.
+pub(super) struct Scratch<const M: usize> {
+    pub(super) x: [f64; M],
+    pub(super) k: [f64; M],
+    pub(super) ss: [f64; M],
+    pub(super) cc: [f64; M],
+}
+
+impl<const M: usize> Scratch<M> {
+    pub(super) fn new() -> Self {
+        Self {
+            x: [0.0; M],
+            k: [0.0; M],
+            ss: [0.0; M],
+            cc: [0.0; M],
+        }
+    }
+}
+
+/// Phase velocity of node `i` from the CSR rows and the tables.
+#[inline(always)]
+pub(super) fn node_velocity(rhs: &Rhs<'_>, sin: &[f64], cos: &[f64], i: usize) -> f64 {
+    let (a, b) = (rhs.offsets[i] as usize, rhs.offsets[i + 1] as usize);
+    let (mut ss, mut cc) = (0.0, 0.0);
+    for &j in &rhs.nbrs[a..b] {
+        ss += sin[j as usize];
+        cc += cos[j as usize];
+    }
+    velocity_from_sums(rhs.omega, rhs.gamma, [sin[i], cos[i]], ss, cc)
+}
+
+/// The graph and law as plain slices and numbers (shared by the kernels).
+#[derive(Clone, Copy)]
+pub(super) struct Rhs<'a> {
+    pub(super) offsets: &'a [u32],
+    pub(super) nbrs: &'a [u32],
+    pub(super) ell: Option<(usize, &'a [u32])>,
+    pub(super) plan: &'a GatherPlan,
+    pub(super) omega: f64,
+    pub(super) gamma: f64,
+}
+
+impl<'a> Rhs<'a> {
+    pub(super) fn of(model: &'a PhaseModel) -> Self {
+        let (offsets, nbrs) = model.graph.csr();
+        Self {
+            offsets,
+            nbrs,
+            // The padded rows are used along a plan; without one, CSR.
+            ell: model.graph.ell().filter(|_| !model.plan.first.is_empty()),
+            plan: &model.plan,
+            omega: model.law.omega(),
+            gamma: model.law.gamma(),
+        }
+    }
+
+    /// Velocities of nodes `base..base + out.len()` into `out`
+    /// (`out.len() <= BLOCK`), along the gather plan when there is one.
+    #[inline(always)]
+    pub(super) fn velocities(
+        &self,
+        tables: (&[f64], &[f64]),
+        base: usize,
+        out: &mut [f64],
+        sums: (&mut [f64], &mut [f64]),
+    ) {
+        match self.ell {
+            Some((1, rows)) => self.velocities_ell::<1>(rows, tables, base, out, sums),
+            Some((2, rows)) => self.velocities_ell::<2>(rows, tables, base, out, sums),
+            Some((3, rows)) => self.velocities_ell::<3>(rows, tables, base, out, sums),
+            Some((4, rows)) => self.velocities_ell::<4>(rows, tables, base, out, sums),
+            _ => {
+                let (sin, cos) = tables;
+                for (l, o) in out.iter_mut().enumerate() {
+                    *o = node_velocity(self, sin, cos, base + l);
+                }
+            }
+        }
+    }
+
+    /// [`Rhs::velocities`] on padded rows of width `K`, column by column
+    /// along the [`GatherPlan`]. Each node's sums start at +0.0 (column 0
+    /// stores `0.0 + x`) and add its neighbours in row order, skipping the
+    /// padding: exactly the operations of the CSR form and of the on-board
+    /// law, so all paths give the same bits.
+    #[inline(always)]
+    pub(super) fn velocities_ell<const K: usize>(
+        &self,
+        rows: &[u32],
+        (sin, cos): (&[f64], &[f64]),
+        base: usize,
+        out: &mut [f64],
+        (ss, cc): (&mut [f64], &mut [f64]),
+    ) {
+        debug_assert!(sin.len().is_power_of_two() && sin.len() == cos.len());
+        let len = out.len();
+        debug_assert!(len <= BLOCK && base + len < sin.len());
+        let mask = sin.len() - 1;
+        let (sin, cos) = (&sin[..mask + 1], &cos[..mask + 1]);
+        let (ss, cc) = (&mut ss[..len], &mut cc[..len]);
+        let end = base + len;
+        for k in 0..K {
+            let segs = &self.plan.segments[self.plan.first[k]..self.plan.first[k + 1]];
+            let from = segs.partition_point(|s| s.end as usize <= base);
+            for seg in &segs[from..] {
+                let a = (seg.start as usize).max(base);
+                let b = (seg.end as usize).min(end);
+                if a >= b {
+                    break;
+                }
+                let (sa, ca) = (&mut ss[a - base..b - base], &mut cc[a - base..b - base]);
+                // `$op` is `=` with `0.0 +` for column 0, `+=` after it.
+                macro_rules! read {
+                    ($s:ident, $c:ident, $x:expr, $y:expr) => {
+                        if k == 0 {
+                            *$s = 0.0 + $x;
+                            *$c = 0.0 + $y;
+                        } else {
+                            *$s += $x;
+                            *$c += $y;
+                        }
+                    };
+                }
+                match seg.read {
+                    Read::Skip => {
+                        if k == 0 {
+                            sa.fill(0.0);
+                            ca.fill(0.0);
+                        }
+                    }
+                    Read::Gather => {
+                        let r = &rows[a * K..b * K];
+                        for ((s, c), row) in sa.iter_mut().zip(ca.iter_mut()).zip(r.chunks_exact(K))
+                        {
+                            let j = row[k] as usize & mask;
+                            read!(s, c, sin[j], cos[j]);
+                        }
+                    }
+                    Read::Offset(d) => {
+                        let ja = (a as i64 + d) as usize;
+                        let jb = ja + (b - a);
+                        for ((s, c), (&x, &y)) in sa
+                            .iter_mut()
+                            .zip(ca.iter_mut())
+                            .zip(sin[ja..jb].iter().zip(&cos[ja..jb]))
+                        {
+                            read!(s, c, x, y);
+                        }
+                    }
+                }
+            }
+        }
+        let (os, oc) = (&sin[base..end], &cos[base..end]);
+        let (omega, gamma) = (self.omega, self.gamma);
+        for ((o, (&s, &c)), (&a, &b)) in out
+            .iter_mut()
+            .zip(ss.iter().zip(cc.iter()))
+            .zip(os.iter().zip(oc.iter()))
+        {
+            *o = velocity_from_sums(omega, gamma, [a, b], s, c);
+        }
+    }
+}
+
+pub(super) struct DerivChunk<'a> {
+    pub(super) rhs: Rhs<'a>,
+    pub(super) tables: (&'a [f64], &'a [f64]),
+    pub(super) base: usize,
+    pub(super) k: &'a mut [f64],
+}
+
+impl Kernel for DerivChunk<'_> {
+    #[inline(always)]
+    fn run(self) {
+        if self.k.len() <= SMALL {
+            self.run_with::<SMALL>();
+        } else {
+            self.run_with::<BLOCK>();
+        }
+    }
+}
+
+impl DerivChunk<'_> {
+    #[inline(always)]
+    pub(super) fn run_with<const M: usize>(self) {
+        let mut w = Scratch::<M>::new();
+        for (b, kb) in self.k.chunks_mut(M).enumerate() {
+            let sums = (&mut w.ss[..], &mut w.cc[..]);
+            self.rhs
+                .velocities(self.tables, self.base + b * M, kb, sums);
+        }
+    }
+}
+
+/// `k_i = theta_i'` from the tables.
+pub(super) fn derivative_pass(
+    model: &PhaseModel,
+    tables: &Tables,
+    k: &mut [f64],
+    par: Parallelism,
+) {
+    let rhs = Rhs::of(model);
+    let n = k.len();
+    let _ = n; // only the parallel (std) path looks at n
+    let tables = (&tables.sin[..], &tables.cos[..]);
+    for_chunks!(par, n, (k), |c, (kc)| {
+        dispatch(DerivChunk {
+            rhs,
+            tables,
+            base: c * CHUNK,
+            k: kc,
+        });
+    });
+}
+
+/// One fused RK4 stage over a chunk starting at node `base`.
+/// S = 1..3: accumulate and write the sine/cosine of the next stage state;
+/// S = 4: finish the step.
+pub(super) struct Rk4Chunk<'a, const S: usize> {
+    pub(super) rhs: Rhs<'a>,
+    pub(super) tables: (&'a [f64], &'a [f64]),
+    pub(super) h: f64,
+    pub(super) base: usize,
+    pub(super) y: &'a mut [f64],
+    pub(super) acc: &'a mut [f64],
+    pub(super) sin: &'a mut [f64],
+    pub(super) cos: &'a mut [f64],
+}
+
+impl<const S: usize> Kernel for Rk4Chunk<'_, S> {
+    #[inline(always)]
+    fn run(self) {
+        if self.y.len() <= SMALL {
+            self.run_with::<SMALL>();
+        } else {
+            self.run_with::<BLOCK>();
+        }
+    }
+}
+
+impl<const S: usize> Rk4Chunk<'_, S> {
+    /// The stage in blocks of `M` nodes.
+    #[inline(always)]
+    pub(super) fn run_with<const M: usize>(self) {
+        let Rk4Chunk {
+            rhs,
+            tables,
+            h,
+            base,
+            y,
+            acc,
+            sin,
+            cos,
+        } = self;
+        let mut w = Scratch::<M>::new();
+        let len = y.len();
+        let mut start = 0;
+        while start < len {
+            let m = M.min(len - start);
+            let yb = &mut y[start..start + m];
+            let ab = &mut acc[start..start + m];
+            let kb = &mut w.k[..m];
+            let xb = &mut w.x[..m];
+            rhs.velocities(tables, base + start, kb, (&mut w.ss[..], &mut w.cc[..]));
+            // Element-wise RK4 bookkeeping: a plain loop the compiler
+            // vectorizes. Stages 1-3 accumulate k1 + 2 k2 + 2 k3 and form the
+            // next stage state y + c h k (c = 1/2, 1/2, 1); stage 4 finishes.
+            if S < 4 {
+                let c = if S == 3 { 1.0 } else { 0.5 };
+                for (((a, x), &k), &yv) in ab
+                    .iter_mut()
+                    .zip(xb.iter_mut())
+                    .zip(kb.iter())
+                    .zip(yb.iter())
+                {
+                    *a = if S == 1 { k } else { *a + 2.0 * k };
+                    *x = yv + c * h * k;
+                }
+            } else {
+                for ((yv, &a), &k) in yb.iter_mut().zip(ab.iter()).zip(kb.iter()) {
+                    *yv += h / 6.0 * (a + k);
+                }
+            }
+            if S < 4 {
+                sincos_block(xb, &mut sin[start..start + m], &mut cos[start..start + m]);
+            }
+            start += m;
+        }
+    }
+}

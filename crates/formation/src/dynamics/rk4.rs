@@ -1,0 +1,92 @@
+//! Classical RK4 on the phase model (eq. 4.4) with a preallocated
+//! workspace.
+
+use alloc::vec;
+use alloc::vec::Vec;
+
+#[cfg(feature = "std")]
+use super::PARALLEL_MIN;
+use super::kernel::*;
+use super::{CHUNK, Parallelism, PhaseModel};
+use crate::error::{FormationError, Result, positive};
+
+/// Classical RK4 for eq. (4.4) with a preallocated workspace (two
+/// sine/cosine tables and the stage accumulator, about 5 n values):
+/// [`Rk4::step`] allocates nothing.
+#[derive(Debug, Clone)]
+pub struct Rk4 {
+    tab_a: Tables,
+    tab_b: Tables,
+    acc: Vec<f64>,
+    par: Parallelism,
+}
+
+impl Rk4 {
+    /// A workspace for `n` oscillators.
+    pub fn new(n: usize, par: Parallelism) -> Self {
+        Self {
+            tab_a: Tables::new(n),
+            tab_b: Tables::new(n),
+            acc: vec![0.0; n],
+            par,
+        }
+    }
+
+    /// The parallelism of the passes.
+    pub fn parallelism(&self) -> Parallelism {
+        self.par
+    }
+
+    /// One RK4 step of length `dt > 0`, in place. Checks only sizes and
+    /// `dt` (O(1)); phases are checked once by [`super::simulate`] and the
+    /// constructors, a NaN produced later propagates as NaN.
+    pub fn step(&mut self, model: &PhaseModel, theta: &mut [f64], dt: f64) -> Result<()> {
+        positive("dt", dt)?;
+        let n = model.len();
+        if theta.len() != n || self.acc.len() != n {
+            return Err(FormationError::SizeMismatch {
+                expected: n,
+                got: if theta.len() != n {
+                    theta.len()
+                } else {
+                    self.acc.len()
+                },
+            });
+        }
+        self.step_unchecked(model, theta, dt);
+        Ok(())
+    }
+
+    pub(super) fn step_unchecked(&mut self, model: &PhaseModel, theta: &mut [f64], h: f64) {
+        let par = self.par;
+        let n = theta.len();
+        let rhs = Rhs::of(model);
+        sincos_pass(theta, &mut self.tab_a, par);
+        let acc = &mut self.acc;
+        macro_rules! stage {
+            ($s:literal, $read:expr, $write:expr) => {{
+                let read: &Tables = $read;
+                let tables = (&read.sin[..], &read.cos[..]);
+                let write: &mut Tables = $write;
+                let (sin, cos) = (&mut write.sin[..n], &mut write.cos[..n]);
+                for_chunks!(par, n, (theta, acc, sin, cos), |c, (y, acc, sin, cos)| {
+                    dispatch(Rk4Chunk::<$s> {
+                        rhs,
+                        tables,
+                        h,
+                        base: c * CHUNK,
+                        y,
+                        acc,
+                        sin,
+                        cos,
+                    });
+                });
+            }};
+        }
+        stage!(1, &self.tab_a, &mut self.tab_b);
+        stage!(2, &self.tab_b, &mut self.tab_a);
+        stage!(3, &self.tab_a, &mut self.tab_b);
+        // Stage 4 writes no sine/cosine; tab_a is passed as an unused buffer.
+        stage!(4, &self.tab_b, &mut self.tab_a);
+    }
+}
