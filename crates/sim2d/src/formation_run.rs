@@ -159,6 +159,65 @@ fn formation_controller(
         .map_err(|e| SimError::param("formation", e))
 }
 
+/// The fish's mean forward speed (m/s) from the centres of mass at
+/// `start` (time, x per fish) to now; 0 without a start.
+fn forward_speed(world: &World, start: Option<&(f64, Vec<f64>)>, n: usize) -> f64 {
+    let t_end = world.time();
+    match start {
+        Some((t0, xs)) if t_end > *t0 => {
+            let mut v = 0.0;
+            for (i, x0) in xs.iter().enumerate() {
+                v += (world.fish_com(i).map(|c| c[0]).unwrap_or(*x0) - x0) / (t_end - t0);
+            }
+            v / n as f64
+        }
+        _ => 0.0,
+    }
+}
+
+/// The mean of the antiphase errors logged at or after `from` (s).
+fn steady_error(times: &[f64], errors: &[f64], from: f64) -> f64 {
+    let tail: Vec<f64> = times
+        .iter()
+        .zip(errors)
+        .filter(|(t, _)| **t >= from)
+        .map(|(_, e)| *e)
+        .collect();
+    tail.iter().sum::<f64>() / tail.len().max(1) as f64
+}
+
+/// What the shared radio carried over a run of `t_end` s with `n` fish.
+fn radio_summary(
+    fleet: &Fleet,
+    n: usize,
+    cfg: &shoal_link::radio::RadioConfig,
+    t_end: f64,
+) -> RadioSummary {
+    let st = fleet.radio_stats();
+    let (phases_sent, phases_received) = fleet.phase_counts();
+    let (_, corrupt) = fleet.decoder_counts();
+    let phases_used = (0..n)
+        .filter_map(|i| fleet.controller(i))
+        .map(|c| u64::from(c.status().link.phases))
+        .sum();
+    let bytes = phases_sent * phase_bytes() as u64;
+    RadioSummary {
+        frames_sent: phases_sent,
+        frames_received: phases_received,
+        phases_used,
+        deliveries: st.writes * n as u64,
+        deliveries_lost: st.lost,
+        frames_corrupt: corrupt,
+        bits_flipped: st.bits_flipped,
+        bytes_sent: bytes,
+        utilization: if t_end > 0.0 {
+            (bytes * cfg.byte_ns()) as f64 * 1e-9 / t_end
+        } else {
+            0.0
+        },
+    }
+}
+
 /// Runs the formation scenario (`s.kind == Kind::Formation`).
 pub fn run_formation(
     s: &Scenario,
@@ -323,25 +382,9 @@ pub fn run_formation(
     let rec = out.formation.take().unwrap_or_default();
     out.controller = Some(host.summary());
     let t_end = world.time();
-    let speed = match &com_start {
-        Some((t0, xs)) if t_end > *t0 => {
-            let mut v = 0.0;
-            for (i, x0) in xs.iter().enumerate() {
-                v += (world.fish_com(i).map(|c| c[0]).unwrap_or(*x0) - x0) / (t_end - t0);
-            }
-            v / n as f64
-        }
-        _ => 0.0,
-    };
+    let speed = forward_speed(&world, com_start.as_ref(), n);
     let times: Vec<f64> = out.frames.iter().map(|f| f.t).collect();
-    let from = 0.75 * t_end;
-    let tail: Vec<f64> = times
-        .iter()
-        .zip(&rec.errors)
-        .filter(|(t, _)| **t >= from)
-        .map(|(_, e)| *e)
-        .collect();
-    let steady = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
+    let steady = steady_error(&times, &rec.errors, 0.75 * t_end);
     let start = if fs.coupling { fs.coupling_start } else { 0.0 };
     let (model_sync, model_err) = match &phi_at_start {
         Some(ph) => {
@@ -351,14 +394,6 @@ pub fn run_formation(
         }
         None => (None, max_pair_error(&pairs, &phases1(&fleet))),
     };
-    let st = fleet.radio_stats();
-    let (phases_sent, phases_received) = fleet.phase_counts();
-    let (_, corrupt) = fleet.decoder_counts();
-    let phases_used = (0..n)
-        .filter_map(|i| fleet.controller(i))
-        .map(|c| u64::from(c.status().link.phases))
-        .sum();
-    let phase_bytes = phases_sent * phase_bytes() as u64;
     let fsum = FormationSummary {
         fish: n,
         diamond: fs.diamond.clone(),
@@ -370,21 +405,7 @@ pub fn run_formation(
         model_sync_time: model_sync,
         model_max_antiphase_error: model_err,
         ended_at_wall,
-        radio: RadioSummary {
-            frames_sent: phases_sent,
-            frames_received: phases_received,
-            phases_used,
-            deliveries: st.writes * n as u64,
-            deliveries_lost: st.lost,
-            frames_corrupt: corrupt,
-            bits_flipped: st.bits_flipped,
-            bytes_sent: phase_bytes,
-            utilization: if t_end > 0.0 {
-                (phase_bytes * cfg.byte_ns()) as f64 * 1e-9 / t_end
-            } else {
-                0.0
-            },
-        },
+        radio: radio_summary(&fleet, n, &cfg, t_end),
     };
     if let Some(ts) = fsum.sync_time {
         // Known only at the end (the error stays within the tolerance from
