@@ -155,8 +155,8 @@ class CpgTransitionLayer:
 def cpg_simulate(
     model: str,
     schedule: Sequence[Union[ScheduleEntry, TimedCommand]],
-    duration: float,
-    dt: float,
+    duration: Optional[float] = None,
+    dt: Optional[float] = None,
     *,
     method: Optional[str] = None,
     alpha: Optional[float] = None,
@@ -171,10 +171,11 @@ def cpg_load_schedule(path: str, speed_table: Optional[str] = None) -> List[Time
 def cpg_fig35_commands() -> List[Tuple[float, float, float, str]]: ...
 def cpg_servo_pulses(
     theta: List[float],
-    center_us: float = 1500.0,
-    us_per_rad: float = ...,
-    min_us: float = 600.0,
-    max_us: float = 2400.0,
+    *,
+    center_us: Optional[float] = None,
+    us_per_rad: Optional[float] = None,
+    min_us: Optional[float] = None,
+    max_us: Optional[float] = None,
 ) -> Tuple[List[float], List[bool]]: ...
 def apso_optimize(
     fitness: Callable[[npt.NDArray[np.float64]], float],
@@ -246,12 +247,14 @@ class PhaseGraph:
 
 def formation_simulate(
     graph: PhaseGraph,
-    theta0: npt.NDArray[np.float64],
-    t_end: float,
-    dt: float = 0.01,
-    omega: float = 0.0,
-    gamma: float = 1.0,
-    sample_interval: float = 0.1,
+    theta0: Optional[npt.NDArray[np.float64]] = None,
+    *,
+    seed: Optional[int] = None,
+    t_end: Optional[float] = None,
+    dt: Optional[float] = None,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
+    sample_interval: Optional[float] = None,
     adaptive_tol: Optional[float] = None,
     parallel: bool = False,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
@@ -264,44 +267,51 @@ def formation_lyapunov(graph: PhaseGraph, groups: List[int], theta: npt.NDArray[
 def formation_sync_time(times: List[float], errors: List[float], tol: float) -> Optional[float]: ...
 def formation_order(graph: PhaseGraph, theta: npt.NDArray[np.float64]) -> Tuple[float, Optional[float]]: ...
 def formation_jacobian(
-    graph: PhaseGraph, theta: npt.NDArray[np.float64], omega: float = 0.0, gamma: float = 1.0
+    graph: PhaseGraph,
+    theta: npt.NDArray[np.float64],
+    *,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
 ) -> npt.NDArray[np.float64]: ...
 def formation_monte_carlo(
     graph: PhaseGraph,
     runs: int,
-    seed: int,
-    t_end: float,
-    dt: float = 0.02,
-    tol: float = 1e-6,
-    omega: float = 0.0,
-    gamma: float = 1.0,
+    *,
+    seed: Optional[int] = None,
+    t_end: Optional[float] = None,
+    dt: Optional[float] = None,
+    tol: Optional[float] = None,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
 ) -> MonteCarloResult: ...
 def formation_channel(
     graph: PhaseGraph,
     theta0: npt.NDArray[np.float64],
     t_end: float,
-    dt: float = 0.01,
-    omega: float = 4.69,
-    gamma: float = 1.5,
-    sample_period: float = 0.01,
-    delay: float = 0.0,
+    *,
+    dt: Optional[float] = None,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
+    sample_period: Optional[float] = None,
+    delay: Optional[float] = None,
     bits: Optional[int] = None,
-    receiver: str = "from-sample",
-    steady_fraction: float = 0.2,
+    receiver: Optional[str] = None,
+    steady_fraction: Optional[float] = None,
 ) -> ChannelResult: ...
 def formation_coupled_cpgs(
     graph: PhaseGraph,
     first_phases: List[float],
-    t_end: float,
-    dt: float = 1e-3,
-    sample: float = 0.01,
-    omega: float = 4.69,
-    amplitudes: Tuple[float, float, float] = ...,
-    biases: Tuple[float, float] = ...,
-    alpha: float = 8.72,
-    mu: float = 4.36,
-    gamma: float = 1.5,
-    t_on: float = 2.0,
+    t_end: Optional[float] = None,
+    *,
+    dt: Optional[float] = None,
+    sample: Optional[float] = None,
+    omega: Optional[float] = None,
+    amplitudes: Optional[Tuple[float, float, float]] = None,
+    biases: Optional[Tuple[float, float]] = None,
+    alpha: Optional[float] = None,
+    mu: Optional[float] = None,
+    gamma: Optional[float] = None,
+    t_on: Optional[float] = None,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 
 # ---- end formation ----
@@ -364,12 +374,17 @@ GAMES_ALLC: Tuple[float, float, float]
 GAMES_TFT: Tuple[float, float, float]
 GAMES_STFT: Tuple[float, float, float]
 GAMES_THESIS_ETAS: List[float]
+GAMES_EQUILIBRIA_K: float
 
 def games_snowdrift(
-    b: float, c: float, k: float
+    b: Optional[float] = None, c: Optional[float] = None, k: Optional[float] = None
 ) -> Tuple[npt.NDArray[np.float64], List[Tuple[float, float]], List[float]]: ...
 def games_stage_matrix(
-    strategies: str, b: float, c: float, m: int, k: float
+    strategies: str,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    k: Optional[float] = None,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def games_nash(
     a: npt.NDArray[np.float64], b: npt.NDArray[np.float64]
@@ -381,38 +396,43 @@ def games_is_correlated(
     a: npt.NDArray[np.float64],
     b: npt.NDArray[np.float64],
     p: npt.NDArray[np.float64],
-    tol: float = 1e-9,
+    tol: Optional[float] = None,
 ) -> bool: ...
 def games_rest_points(a: npt.NDArray[np.float64]) -> List[RestSetRecord]: ...
 def games_replicator(
-    a: npt.NDArray[np.float64], x0: List[float], t_end: float, dt: float = 0.01, every: int = 1
+    a: npt.NDArray[np.float64],
+    x0: List[float],
+    t_end: float,
+    dt: Optional[float] = None,
+    every: Optional[int] = None,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def games_flow_grid(
-    a: npt.NDArray[np.float64], resolution: int
+    a: npt.NDArray[np.float64], resolution: Optional[int] = None
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def games_table(
     strategies: str,
-    b: float,
-    c: float,
-    m: int,
-    k_min: float = 0.01,
-    k_max: float = 2.5,
-    grid: int = 200,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    k_min: Optional[float] = None,
+    k_max: Optional[float] = None,
+    grid: Optional[int] = None,
 ) -> BifurcationTable: ...
 def games_fermi_sweep(
     strategies: str,
-    b: float,
-    c: float,
-    m: int,
     etas: List[float],
-    runs: int,
-    seed: int,
-    population: int = 12,
-    beta: float = 2.0,
-    k0: float = 0.5,
-    k_min: float = 0.1,
-    k_max: float = 1.5,
-    max_games: int = 10000000,
+    *,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    runs: Optional[int] = None,
+    seed: Optional[int] = None,
+    population: Optional[int] = None,
+    beta: Optional[float] = None,
+    k0: Optional[float] = None,
+    k_min: Optional[float] = None,
+    k_max: Optional[float] = None,
+    max_games: Optional[int] = None,
     fixed_games: Optional[int] = None,
 ) -> FermiRecord: ...
 
@@ -681,20 +701,21 @@ def link_encode(packet: Union[LinkPacket, LinkPacketIn]) -> bytes: ...
 def link_decode(data: bytes) -> LinkPacket: ...
 def link_message_specs() -> List[LinkMessageSpec]: ...
 def link_budget(
-    baud: int, fish: int, utilization: float = 1.0, heartbeat_hz: float = 1.0
+    baud: int, fish: int, utilization: Optional[float] = None, heartbeat_hz: Optional[float] = None
 ) -> LinkBudget: ...
 def link_simulate(
     fish: int,
     duration: float,
-    seed: int,
-    schedule: List[Tuple[float, float, float]],
-    baud: int = 9600,
-    loss: float = 0.0,
-    ber: float = 0.0,
-    latency_ms: float = 0.0,
+    seed: Optional[int] = None,
+    schedule: Optional[List[Tuple[float, float, float]]] = None,
+    *,
+    baud: Optional[int] = None,
+    loss: Optional[float] = None,
+    ber: Optional[float] = None,
+    latency_ms: Optional[float] = None,
     host_silent_after: Optional[float] = None,
-    feedback_hz: float = 10.0,
-    phase_hz: float = 4.0,
+    feedback_hz: Optional[float] = None,
+    phase_hz: Optional[float] = None,
     mcap_path: Optional[str] = None,
 ) -> LinkSimulation: ...
 
@@ -772,16 +793,21 @@ def sim_run(
     toml: str, file: str = "<string>", mcap: Optional[str] = None, png: Optional[str] = None
 ) -> SimRunRecord: ...
 def sim_measure(
-    freq: float, offset: float, duration: float = 12.0, settle: float = 6.0, dt: float = 0.001
+    freq: float,
+    offset: Optional[float] = None,
+    *,
+    duration: Optional[float] = None,
+    settle: Optional[float] = None,
+    dt: Optional[float] = None,
 ) -> Tuple[float, float, float, npt.NDArray[np.float64]]: ...
 def sim_default_scenario() -> str: ...
 def sim_formation_scenario() -> str: ...
 def sim_single_scenario(
     kind: str,
-    freq: float,
-    offset: float,
-    duration: float,
     *,
+    freq: Optional[float] = None,
+    offset: Optional[float] = None,
+    duration: Optional[float] = None,
     seed: Optional[int] = None,
     dt: Optional[float] = None,
 ) -> str: ...

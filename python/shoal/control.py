@@ -51,7 +51,7 @@ controller's own parameters (targets, arena, gains) live in the object.
 import abc
 import json
 import os
-from typing import Any, Dict, List, Optional, Tuple, Union
+from typing import TYPE_CHECKING, Any, List, Optional, Tuple, TypedDict, Union
 
 from ._shoal import ControlController as Controller
 from ._shoal import ControlScenario as Scenario
@@ -59,15 +59,73 @@ from ._shoal import ControlSetup as Setup
 from ._shoal import control_run, control_run_python
 from .errors import ParameterError
 
+if TYPE_CHECKING:
+    from ._shoal import JsonObject
+
 __all__ = ["Controller", "PyController", "Scenario", "Setup", "run"]
 
-#: A camera frame as :meth:`PyController.step` gets it: ``{"t_us": int,
-#: "fish": [{"id", "x", "y", "heading", "speed"}], "obstacle": {"x", "y",
-#: "heading"} or None}``.
-FrameDict = Dict[str, Any]
-#: A command: ``{"fish": 1, "type": "gait", "nu": 1.5, "x": -0.4}`` or
-#: ``{"fish": 1, "type": "stop"}``.
-CommandDict = Dict[str, Any]
+
+class PoseDict(TypedDict):
+    """The obstacle's pose in a frame: m, m, rad."""
+
+    x: float
+    y: float
+    heading: float
+
+
+class ObservationDict(TypedDict):
+    """One fish the camera saw: link address, m, m, rad, m/s."""
+
+    id: int
+    x: float
+    y: float
+    heading: float
+    speed: float
+
+
+class FrameDict(TypedDict):
+    """A camera frame as :meth:`PyController.step` gets it (``t_us`` µs on
+    the pose feed's clock; ``obstacle`` None without one)."""
+
+    t_us: int
+    fish: List[ObservationDict]
+    obstacle: Optional[PoseDict]
+
+
+class _CommandRequired(TypedDict):
+    fish: int
+    type: str
+
+
+class CommandDict(_CommandRequired, total=False):
+    """A command: ``{"fish": 1, "type": "gait", "nu": 1.5, "x": -0.4}`` or
+    ``{"fish": 1, "type": "stop"}``."""
+
+    nu: float
+    x: float
+
+
+class FishState(TypedDict):
+    """The link's state of one fish, as :meth:`PyController.step` gets it."""
+
+    fish: int
+    link_up: bool
+    last_command_accepted: Optional[bool]
+    safe: bool
+
+
+class _EventRequired(TypedDict):
+    kind: str
+
+
+class EventDict(_EventRequired, total=False):
+    """An event for the log (:meth:`PyController.events`): only ``kind``
+    is required; ``t_us`` defaults to the frame's."""
+
+    text: str
+    fish: Optional[int]
+    t_us: int
+
 #: What :meth:`PyController.step` returns: the commands, or the commands
 #: and whether the experiment is over.
 StepResult = Union[List[CommandDict], Tuple[List[CommandDict], bool]]
@@ -90,7 +148,7 @@ class PyController(abc.ABC):
     """
 
     @abc.abstractmethod
-    def step(self, frame: FrameDict, link: List[Dict[str, Any]]) -> StepResult:
+    def step(self, frame: FrameDict, link: List[FishState]) -> StepResult:
         """One cycle: the newest camera frame and the link's state in,
         commands out.
 
@@ -113,7 +171,7 @@ class PyController(abc.ABC):
         raised again by :func:`run`.
         """
 
-    def events(self) -> List[Dict[str, Any]]:
+    def events(self) -> List[EventDict]:
         """Events since the last call, for the log (``/control/events``):
         dicts ``{"kind": str, "text": str, "fish": addr or None, "t_us":
         int}``, only ``kind`` required (``t_us`` defaults to the frame's).
@@ -145,7 +203,7 @@ def run(
     radio: Optional[str] = None,
     log: Optional[Union[str, "os.PathLike[str]"]] = None,
     duration: Optional[float] = None,
-) -> Dict[str, Any]:
+) -> "JsonObject":
     """Runs a controller in the real-time loop (``shoal control``) and
     returns the report.
 
@@ -229,5 +287,5 @@ def run(
             log=logpath,
             duration=duration,
         )
-    report: Dict[str, Any] = json.loads(text)
+    report: "JsonObject" = json.loads(text)
     return report

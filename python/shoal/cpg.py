@@ -236,8 +236,8 @@ def simulate(
     amplitudes: Optional[Sequence[float]] = None,
     biases: Optional[Sequence[float]] = None,
     offsets: Optional[Sequence[float]] = None,
-    duration: float = 10.0,
-    dt: float = 0.001,
+    duration: Optional[float] = None,
+    dt: Optional[float] = None,
     *,
     direction: Optional[float] = None,
     clamp: bool = False,
@@ -265,7 +265,9 @@ def simulate(
     docs/cpg.md) or a list of dicts with keys t, freq and optionally
     amplitudes, biases, offsets, direction, clamp; it excludes the
     single-command arguments (``freq``, default 1.0 Hz, ``amplitudes``,
-    ``biases``, ``offsets``, ``direction``, ``clamp``).
+    ``biases``, ``offsets``, ``direction``, ``clamp``). ``duration`` and
+    ``dt`` left at None keep the native defaults (10 s, 1 ms, as ``shoal
+    cpg``).
     """
     if schedule is not None:
         given = [
@@ -437,11 +439,15 @@ def apso(
 
 def servo_pulses(
     theta: Sequence[float],
-    center_us: float = 1500.0,
-    us_per_rad: float = 1800.0 / np.pi,
-    min_us: float = 600.0,
-    max_us: float = 2400.0,
+    center_us: Optional[float] = None,
+    us_per_rad: Optional[float] = None,
+    min_us: Optional[float] = None,
+    max_us: Optional[float] = None,
 ) -> Tuple[List[float], List[bool]]:
     """R/C pulse widths (us) for joint angles ``theta`` (rad), saturated to
-    [min_us, max_us]; returns (widths, saturated flags)."""
-    return _shoal.cpg_servo_pulses(list(theta), center_us, us_per_rad, min_us, max_us)
+    [min_us, max_us]; returns (widths, saturated flags). Settings left at
+    None keep shoal-cpg's ``ServoMap::default()``: 1500 us centre,
+    1800/pi us/rad (900 us per pi/2), 600-2400 us."""
+    return _shoal.cpg_servo_pulses(
+        list(theta), center_us=center_us, us_per_rad=us_per_rad, min_us=min_us, max_us=max_us
+    )

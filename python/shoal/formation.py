@@ -146,22 +146,27 @@ def simulate(
     target: Target,
     theta0: Optional[Any] = None,
     *,
-    seed: int = 1,
-    t_end: float = 200.0,
-    dt: float = 0.01,
-    omega: float = 0.0,
-    gamma: float = 1.0,
-    sample_interval: float = 0.1,
+    seed: Optional[int] = None,
+    t_end: Optional[float] = None,
+    dt: Optional[float] = None,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
+    sample_interval: Optional[float] = None,
     adaptive_tol: Optional[float] = None,
     parallel: bool = False,
 ) -> Simulation:
     """Simulates eq. (4.4) with RK4 (or adaptive Dormand-Prince when
     ``adaptive_tol`` is given) from ``theta0`` (default: random phases of
-    ``seed``, as ``shoal formation --seed``)."""
+    ``seed``, as ``shoal formation --seed``).
+
+    Settings left at None keep the native defaults (shoal-formation's
+    ``SimOptions::default()`` and ``shoal formation``'s): seed 1, t_end
+    200 s, dt 0.01 s, omega 0, gamma 1, sample_interval 0.1 s."""
     g = _graph(target)
-    th0 = random_phases(len(g), seed) if theta0 is None else np.ascontiguousarray(theta0, dtype=np.float64)
+    th0 = None if theta0 is None else np.ascontiguousarray(theta0, dtype=np.float64)
     t, ph = _shoal.formation_simulate(
-        g, th0, float(t_end), float(dt), float(omega), float(gamma), float(sample_interval), adaptive_tol, bool(parallel)
+        g, th0, seed=seed, t_end=t_end, dt=dt, omega=omega, gamma=gamma,
+        sample_interval=sample_interval, adaptive_tol=adaptive_tol, parallel=bool(parallel),
     )
     return Simulation(g, t, ph)
 
@@ -178,23 +183,32 @@ def order_parameters(target: Target, theta: Any) -> Tuple[float, Optional[float]
     return _shoal.formation_order(_graph(target), np.ascontiguousarray(theta, dtype=np.float64))
 
 
-def jacobian(target: Target, theta: Any, omega: float = 0.0, gamma: float = 1.0) -> np.ndarray:
-    """Jacobian of eq. (4.4) at theta; equals -gamma L on E* (Theorem 4.2.4)."""
-    return _shoal.formation_jacobian(_graph(target), np.ascontiguousarray(theta, dtype=np.float64), omega, gamma)
+def jacobian(
+    target: Target, theta: Any, omega: Optional[float] = None, gamma: Optional[float] = None
+) -> np.ndarray:
+    """Jacobian of eq. (4.4) at theta; equals -gamma L on E* (Theorem 4.2.4).
+    ``omega`` and ``gamma`` default to 0 and 1 (the native defaults)."""
+    return _shoal.formation_jacobian(
+        _graph(target), np.ascontiguousarray(theta, dtype=np.float64), omega=omega, gamma=gamma
+    )
 
 
 def monte_carlo(
     target: Target,
     runs: int,
-    seed: int = 1,
-    t_end: float = 150.0,
-    dt: float = 0.02,
-    tol: float = 1e-6,
-    omega: float = 0.0,
-    gamma: float = 1.0,
+    seed: Optional[int] = None,
+    t_end: Optional[float] = None,
+    dt: Optional[float] = None,
+    tol: Optional[float] = None,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
 ) -> MonteCarloResult:
-    """Fraction of random initial phases that reach antiphase (Theorem 4.2.5)."""
-    return _shoal.formation_monte_carlo(_graph(target), int(runs), int(seed), float(t_end), float(dt), float(tol), omega, gamma)
+    """Fraction of random initial phases that reach antiphase (Theorem 4.2.5).
+    Settings left at None keep the native defaults: seed 1, t_end 150 s,
+    dt 0.02 s, tol 1e-6, omega 0, gamma 1."""
+    return _shoal.formation_monte_carlo(
+        _graph(target), int(runs), seed=seed, t_end=t_end, dt=dt, tol=tol, omega=omega, gamma=gamma
+    )
 
 
 def channel(
@@ -202,54 +216,65 @@ def channel(
     theta0: Any,
     t_end: float,
     *,
-    dt: float = 0.01,
-    omega: float = 4.69,
-    gamma: float = 1.5,
-    sample_period: float = 0.01,
-    delay: float = 0.0,
+    dt: Optional[float] = None,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
+    sample_period: Optional[float] = None,
+    delay: Optional[float] = None,
     bits: Optional[int] = None,
-    receiver: str = "from-sample",
-    steady_fraction: float = 0.2,
+    receiver: Optional[str] = None,
+    steady_fraction: Optional[float] = None,
 ) -> ChannelResult:
     """Coupling through a radio channel: broadcast every ``sample_period`` s,
     quantized to ``bits`` bits of a turn, delivered after ``delay`` s; the
     receiver holds ("hold") or extrapolates at omega from the sample time
-    ("from-sample") or from the arrival time ("from-arrival")."""
+    ("from-sample") or from the arrival time ("from-arrival").
+
+    Settings left at None keep the native defaults: omega 4.69 rad/s and
+    gamma 1.5/s of Fig. 4.6, shoal-formation's ``Channel::default()``
+    (sample_period 0.01 s, no delay, exact phases, "from-sample"), dt
+    0.01 s, steady_fraction 0.2."""
     return _shoal.formation_channel(
         _graph(target),
         np.ascontiguousarray(theta0, dtype=np.float64),
         float(t_end),
-        dt,
-        omega,
-        gamma,
-        sample_period,
-        delay,
-        bits,
-        receiver,
-        steady_fraction,
+        dt=dt,
+        omega=omega,
+        gamma=gamma,
+        sample_period=sample_period,
+        delay=delay,
+        bits=bits,
+        receiver=receiver,
+        steady_fraction=steady_fraction,
     )
 
 
 def coupled_cpgs(
     target: Target,
     first_phases: Sequence[float],
-    t_end: float = 30.0,
+    t_end: Optional[float] = None,
     *,
-    dt: float = 1e-3,
-    sample: float = 0.01,
-    omega: float = 4.69,
-    amplitudes: Tuple[float, float, float] = (0.26, 0.44, 0.52),
-    biases: Tuple[float, float] = (-1.33, -1.85),
-    alpha: float = 8.72,
-    mu: float = 4.36,
-    gamma: float = 1.5,
-    t_on: float = 2.0,
+    dt: Optional[float] = None,
+    sample: Optional[float] = None,
+    omega: Optional[float] = None,
+    amplitudes: Optional[Tuple[float, float, float]] = None,
+    biases: Optional[Tuple[float, float]] = None,
+    alpha: Optional[float] = None,
+    mu: Optional[float] = None,
+    gamma: Optional[float] = None,
+    t_on: Optional[float] = None,
 ) -> Tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Coupled 3-joint CPGs of eq. (4.9) (defaults: Fig. 4.6). Returns
-    (times, phases[k, i, m], joint angles[k, i, m]); fish start swimming
-    steadily with first-joint phases ``first_phases``; coupling from ``t_on``."""
+    """Coupled 3-joint CPGs of eq. (4.9). Returns (times, phases[k, i, m],
+    joint angles[k, i, m]); fish start swimming steadily with first-joint
+    phases ``first_phases``; coupling from ``t_on``.
+
+    Settings left at None keep the native defaults, the values of Fig. 4.6
+    (shoal-formation's ``CoupledCpgParams::fig46()``: omega 4.69 rad/s,
+    amplitudes (0.26, 0.44, 0.52), biases (-1.33, -1.85), alpha 8.72/s,
+    mu 4.36/s, gamma 1.5/s, t_on 2 s); t_end 30 s, dt 1 ms, sample 10 ms."""
     return _shoal.formation_coupled_cpgs(
-        _graph(target), [float(x) for x in first_phases], float(t_end), dt, sample, omega, amplitudes, biases, alpha, mu, gamma, t_on
+        _graph(target), [float(x) for x in first_phases], t_end, dt=dt, sample=sample,
+        omega=omega, amplitudes=amplitudes, biases=biases, alpha=alpha, mu=mu, gamma=gamma, t_on=t_on,
     )
 
 

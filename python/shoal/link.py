@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import TYPE_CHECKING, Any, cast, Dict, Iterator, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, cast, Iterator, List, Optional, Sequence, Tuple, Union
 
 from . import _shoal
 from .errors import ParameterError
@@ -53,13 +53,13 @@ MESSAGE_TYPES: Tuple[str, ...] = tuple(_shoal.LINK_MESSAGE_TYPES)
 
 
 def encode(
-    message: Union[str, Dict[str, Any]],
+    message: Union[str, "LinkPacketIn", "JsonObject"],
     *,
-    seq: int = 0,
-    src: int = 0,
-    dst: int = 255,
-    flags: int = 0,
-    epoch: int = 0,
+    seq: Optional[int] = None,
+    src: Optional[int] = None,
+    dst: Optional[int] = None,
+    flags: Optional[int] = None,
+    epoch: Optional[int] = None,
     **fields: Any,
 ) -> bytes:
     """Encode one packet to wire bytes.
@@ -67,36 +67,37 @@ def encode(
     ``message`` is either a message type name with its fields as keywords
     (``encode("set_gait", nu=1.5, x=-0.3, dst=3, seq=7)``), a message dict
     (``{"type": "stop"}``) or a full packet dict with a ``"message"`` key
-    (its header fields are optional; ``epoch`` defaults to 0 there too).
-    ``epoch`` is the sender's session epoch (0..=255).
+    (its header fields are optional there too). ``epoch`` is the sender's
+    session epoch (0..=255). Header fields left at None keep shoal-link's
+    defaults (``packet_from_json``: seq, src, flags, epoch 0; dst 255,
+    broadcast).
     Out-of-range values raise :class:`~shoal.errors.ParameterError`.
     """
     if not isinstance(message, (str, dict)):
         raise ParameterError(
             f"message must be a type name or a dict, not {type(message).__name__}"
         )
+    # Header fields not given are left out: shoal-link's packet_from_json
+    # fills in its defaults (seq, src, flags, epoch 0; dst broadcast, 255).
+    header: "LinkPacketIn" = {}
+    if seq is not None:
+        header["seq"] = seq
+    if src is not None:
+        header["src"] = src
+    if dst is not None:
+        header["dst"] = dst
+    if flags is not None:
+        header["flags"] = flags
+    if epoch is not None:
+        header["epoch"] = epoch
     if isinstance(message, str):
-        packet: Dict[str, Any] = {
-            "seq": seq,
-            "src": src,
-            "dst": dst,
-            "flags": flags,
-            "epoch": epoch,
-            "message": {"type": message, **fields},
-        }
+        packet: "LinkPacketIn" = {**header, "message": cast("JsonObject", {"type": message, **fields})}
     elif "message" in message:
         if fields:
             raise ParameterError("extra fields given with a full packet dict")
-        packet = dict(message)
+        packet = cast("LinkPacketIn", dict(message))
     else:
-        packet = {
-            "seq": seq,
-            "src": src,
-            "dst": dst,
-            "flags": flags,
-            "epoch": epoch,
-            "message": {**message, **fields},
-        }
+        packet = {**header, "message": cast("JsonObject", {**message, **fields})}
     msg = packet.get("message")
     if isinstance(msg, dict):
         for key, value in msg.items():
@@ -104,7 +105,7 @@ def encode(
             for v in values:
                 if isinstance(v, float) and not math.isfinite(v):
                     raise ParameterError(f"field {key!r} = {v} is not finite")
-    return bytes(_shoal.link_encode(cast("LinkPacketIn", packet)))
+    return bytes(_shoal.link_encode(packet))
 
 
 def _bytes(data: Union[bytes, bytearray, memoryview, str]) -> bytes:
@@ -147,9 +148,11 @@ def message_specs() -> List[LinkMessageSpec]:
 
 
 def budget(
-    baud: int, fish: int, utilization: float = 1.0, heartbeat_hz: float = 1.0
+    baud: int, fish: int, utilization: Optional[float] = None, heartbeat_hz: Optional[float] = None
 ) -> LinkBudget:
-    """Phase-broadcast budget of a shared 8N1 channel (``max_phase_hz`` per fish)."""
+    """Phase-broadcast budget of a shared 8N1 channel (``max_phase_hz`` per fish).
+    ``utilization`` and ``heartbeat_hz`` left at None keep shoal-link's
+    ``BudgetConfig::new`` (1, 1 Hz)."""
     return _shoal.link_budget(
         _int("baud", baud, 1, 2**32 - 1),
         _int("fish", fish, 1, 254),
@@ -161,16 +164,16 @@ def budget(
 def simulate(
     fish: int,
     duration: float,
-    seed: int = 1,
-    schedule: Sequence[Tuple[float, float, float]] = ((0.5, 1.0, 0.0),),
+    seed: Optional[int] = None,
+    schedule: Optional[Sequence[Tuple[float, float, float]]] = None,
     *,
-    baud: int = 9600,
-    loss: float = 0.0,
-    ber: float = 0.0,
-    latency_ms: float = 0.0,
+    baud: Optional[int] = None,
+    loss: Optional[float] = None,
+    ber: Optional[float] = None,
+    latency_ms: Optional[float] = None,
     host_silent_after: Optional[float] = None,
-    feedback_hz: float = 10.0,
-    phase_hz: float = 4.0,
+    feedback_hz: Optional[float] = None,
+    phase_hz: Optional[float] = None,
     mcap_path: Optional[str] = None,
 ) -> LinkSimulation:
     """Run a host and ``fish`` robots (shoal-fish's on-board program, 50 Hz
@@ -180,24 +183,31 @@ def simulate(
     ``feedback_hz`` and ``phase_hz`` are 0 (off) or at most 50 Hz.
     Deterministic for a given ``seed``. With ``mcap_path`` the run is logged
     (``/link/rx``, ``/fish_k/telemetry``, ``/events``).
+
+    Settings left at None keep the native defaults (shoal-fish's
+    ``SimLinkConfig::new``): seed 1, one command ``(0.5, 1.0, 0.0)``, 9600
+    baud, no loss, no bit errors, no latency, the robot's feedback and
+    phase rates (10 Hz, 4 Hz).
     """
-    try:
-        steps = [(float(t), float(nu), float(x)) for t, nu, x in schedule]
-    except (TypeError, ValueError) as e:
-        raise ParameterError(f"schedule must be (t_s, nu, x) triples: {e}") from None
+    steps: Optional[List[Tuple[float, float, float]]] = None
+    if schedule is not None:
+        try:
+            steps = [(float(t), float(nu), float(x)) for t, nu, x in schedule]
+        except (TypeError, ValueError) as e:
+            raise ParameterError(f"schedule must be (t_s, nu, x) triples: {e}") from None
     return _shoal.link_simulate(
         _int("fish", fish, 1, 254),
         duration,
-        _int("seed", seed, 0, 2**64 - 1),
+        None if seed is None else _int("seed", seed, 0, 2**64 - 1),
         steps,
-        _int("baud", baud, 1, 2**32 - 1),
-        loss,
-        ber,
-        latency_ms,
-        host_silent_after,
-        feedback_hz,
-        phase_hz,
-        mcap_path,
+        baud=None if baud is None else _int("baud", baud, 1, 2**32 - 1),
+        loss=loss,
+        ber=ber,
+        latency_ms=latency_ms,
+        host_silent_after=host_silent_after,
+        feedback_hz=feedback_hz,
+        phase_hz=phase_hz,
+        mcap_path=mcap_path,
     )
 
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 
@@ -22,6 +22,7 @@ if TYPE_CHECKING:
     from ._shoal import JsonObject
 
 __all__ = [
+    "Measurement",
     "SimResult",
     "default_scenario",
     "formation",
@@ -75,29 +76,37 @@ class SimResult:
     phase_differences: np.ndarray
 
 
-def swim(freq: float = 2.5, offset: float = 0.0, duration: float = 20.0,
-         seed: Optional[int] = None, dt: Optional[float] = None) -> str:
+def swim(freq: Optional[float] = None, offset: Optional[float] = None,
+         duration: Optional[float] = None, seed: Optional[int] = None,
+         dt: Optional[float] = None) -> str:
     """A one-fish swimming scenario in open water (Fig. 3.2b), as TOML.
 
-    Built by the simulator (``Scenario::single``); ``seed`` and ``dt``
-    default to its values (1 and 1 ms)."""
-    return _shoal.sim_single_scenario("swim", freq, offset, duration, seed=seed, dt=dt)
+    Built by the simulator (``Scenario::single``); every setting left at
+    None keeps the native default: 2.5 Hz, offset 0, 20 s (as ``shoal sim
+    swim``), seed 1, dt 1 ms."""
+    return _shoal.sim_single_scenario(
+        "swim", freq=freq, offset=offset, duration=duration, seed=seed, dt=dt
+    )
 
 
-def turn(freq: float = 1.0, offset: float = 1.0, duration: float = 30.0,
-         seed: Optional[int] = None, dt: Optional[float] = None) -> str:
-    """A one-fish turning scenario in open water (Fig. 3.7), as TOML (see :func:`swim`)."""
-    return _shoal.sim_single_scenario("turn", freq, offset, duration, seed=seed, dt=dt)
+def turn(freq: Optional[float] = None, offset: Optional[float] = None,
+         duration: Optional[float] = None, seed: Optional[int] = None,
+         dt: Optional[float] = None) -> str:
+    """A one-fish turning scenario in open water (Fig. 3.7), as TOML (see
+    :func:`swim`); defaults 1 Hz, offset 1 rad, 30 s, seed 1, dt 1 ms."""
+    return _shoal.sim_single_scenario(
+        "turn", freq=freq, offset=offset, duration=duration, seed=seed, dt=dt
+    )
 
 
 def obstacle(fish: Optional[int] = None, number: Optional[int] = None,
              tasks: Optional[int] = None, seed: Optional[int] = None,
-             fixed_pushers: Optional[int] = None, dt: float = 0.002) -> str:
+             fixed_pushers: Optional[int] = None, dt: Optional[float] = None) -> str:
     """The obstacle experiment of section 6.3 (Table 6.3), as TOML.
 
     Built by the simulator (``Scenario::obstacle``: the 3 m x 2 m tank, 5
-    fish, obstacle 1, 100 tasks, seed 1 unless given); ``dt`` = 2 ms as
-    ``shoal sim obstacle``."""
+    fish, obstacle 1, 100 tasks, seed 1 unless given); ``dt`` defaults to
+    2 ms (``shoal_sim2d::scenario::OBSTACLE_DT``), as ``shoal sim obstacle``."""
     return _shoal.sim_obstacle_scenario(
         fish=fish, number=number, tasks=tasks, seed=seed, fixed_pushers=fixed_pushers, dt=dt
     )
@@ -176,11 +185,23 @@ def run(scenario: str, mcap: Optional[str] = None, png: Optional[str] = None) ->
     )
 
 
-def measure(freq: float, offset: float = 0.0, duration: float = 12.0,
-            settle: float = 6.0, dt: float = 0.001) -> Dict[str, Any]:
+class Measurement(TypedDict):
+    """What :func:`measure` returns."""
+
+    speed_cm_s: float
+    radius_cm: float
+    yaw_rate_rad_s: float
+    joint_amplitudes: np.ndarray
+
+
+def measure(freq: float, offset: Optional[float] = None, duration: Optional[float] = None,
+            settle: Optional[float] = None, dt: Optional[float] = None) -> Measurement:
     """Speed (cm/s), turning radius (cm), yaw rate and joint amplitudes of
     one fish under a constant command (section 3.3.3). The fish's controller
-    (shoal-fish) is commanded on board, without the radio."""
-    speed, radius, yaw, amps = _shoal.sim_measure(freq, offset, duration, settle, dt)
+    (shoal-fish) is commanded on board, without the radio. Settings left at
+    None keep the native defaults: offset 0, 12 s, settle 6 s, dt 1 ms."""
+    speed, radius, yaw, amps = _shoal.sim_measure(
+        freq, offset, duration=duration, settle=settle, dt=dt
+    )
     return {"speed_cm_s": speed * 100.0, "radius_cm": radius * 100.0,
             "yaw_rate_rad_s": yaw, "joint_amplitudes": np.asarray(amps)}

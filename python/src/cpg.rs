@@ -137,19 +137,24 @@ fn item_from_dict(d: &Bound<'_, PyDict>) -> PyResult<ScheduleItem> {
 /// `(t, theta)` arrays of a simulation.
 type TimeSeries<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, numpy::PyArray2<f64>>);
 
+/// `cpg_simulate`'s run when not given: duration and time step, s (as
+/// `shoal cpg --duration --dt`).
+const SIMULATE_DURATION: f64 = 10.0;
+const SIMULATE_DT: f64 = 1e-3;
+
 /// Runs a CPG from the zero state under a schedule (list of dicts with t,
 /// freq, amplitudes, biases, offsets, direction, clamp) and returns
 /// `(t, theta)`; the numbers are those of `shoal cpg` with the same
-/// arguments (same core function).
+/// arguments (same core function). Duration 10 s and dt 1 ms unless given.
 #[pyfunction]
-#[pyo3(signature = (model, schedule, duration, dt, *, method=None, alpha=None, beta=None, mu=None, a_r=None, a_x=None, coupling=None, speed_table=None))]
+#[pyo3(signature = (model, schedule, duration=None, dt=None, *, method=None, alpha=None, beta=None, mu=None, a_r=None, a_x=None, coupling=None, speed_table=None))]
 #[allow(clippy::too_many_arguments)]
 fn cpg_simulate<'py>(
     py: Python<'py>,
     model: &str,
     schedule: Vec<Bound<'py, PyDict>>,
-    duration: f64,
-    dt: f64,
+    duration: Option<f64>,
+    dt: Option<f64>,
     method: Option<String>,
     alpha: Option<f64>,
     beta: Option<f64>,
@@ -169,6 +174,8 @@ fn cpg_simulate<'py>(
         coupling,
     };
     let model = model_from(model, &args)?;
+    let duration = duration.unwrap_or(SIMULATE_DURATION);
+    let dt = dt.unwrap_or(SIMULATE_DT);
     let layer = layer_from(speed_table.as_deref(), None)?;
     let items = schedule
         .iter()
@@ -516,17 +523,26 @@ fn cpg_fig35_commands() -> Vec<(f64, f64, f64, String)> {
         .collect()
 }
 
-/// Maps joint angles to servo pulse widths (us) with saturation.
+/// Maps joint angles to servo pulse widths (us) with saturation; the
+/// settings not given are those of `ServoMap::default()` (1500 us centre,
+/// 1800/pi us/rad, 600-2400 us).
 #[pyfunction]
-#[pyo3(signature = (theta, center_us=1500.0, us_per_rad=1800.0 / std::f64::consts::PI, min_us=600.0, max_us=2400.0))]
+#[pyo3(signature = (theta, *, center_us=None, us_per_rad=None, min_us=None, max_us=None))]
 fn cpg_servo_pulses(
     theta: Vec<f64>,
-    center_us: f64,
-    us_per_rad: f64,
-    min_us: f64,
-    max_us: f64,
+    center_us: Option<f64>,
+    us_per_rad: Option<f64>,
+    min_us: Option<f64>,
+    max_us: Option<f64>,
 ) -> PyResult<(Vec<f64>, Vec<bool>)> {
-    let map = ServoMap::new(center_us, us_per_rad, min_us, max_us).map_err(err)?;
+    let d = ServoMap::<f64>::default();
+    let map = ServoMap::new(
+        center_us.unwrap_or(d.center_us),
+        us_per_rad.unwrap_or(d.us_per_rad),
+        min_us.unwrap_or(d.min_us),
+        max_us.unwrap_or(d.max_us),
+    )
+    .map_err(err)?;
     let mut w = Vec::with_capacity(theta.len());
     let mut s = Vec::with_capacity(theta.len());
     for th in theta {

@@ -278,24 +278,78 @@ fn phases(a: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<f64>> {
         .to_vec())
 }
 
-/// Simulates eq. (4.4) and returns (times, phases[k, i]).
+// Defaults of the functions below that shoal-formation has no constant or
+// `Default` for; the others come from the crate (`SimOptions::default()`,
+// `Channel::default()`, `CoupledCpgParams::fig46()`).
+
+/// Natural frequency omega of eq. (4.4), rad/s (as `shoal formation`).
+const OMEGA: f64 = 0.0;
+/// Coupling gain gamma of eq. (4.4), 1/s (as `shoal formation`).
+const GAMMA: f64 = 1.0;
+/// Master seed of the random initial phases (as `shoal formation --seed`).
+const SEED: u64 = 1;
+/// End time of `formation_simulate`, s (as `shoal formation --t-end`).
+const SIMULATE_T_END: f64 = 200.0;
+/// Monte Carlo (Theorem 4.2.5): duration of a run, s, RK4 step, s, and the
+/// tolerance on the final error.
+const MONTE_CARLO_T_END: f64 = 150.0;
+const MONTE_CARLO_DT: f64 = 0.02;
+const MONTE_CARLO_TOL: f64 = 1e-6;
+/// Radio channel: RK4 step, s, and the final fraction of the run the
+/// steady-state error is taken over.
+const CHANNEL_DT: f64 = 0.01;
+const CHANNEL_STEADY_FRACTION: f64 = 0.2;
+/// Coupled CPGs (Fig. 4.6): end time, s, RK4 step, s, recording interval, s.
+const CPG_T_END: f64 = 30.0;
+const CPG_DT: f64 = 1e-3;
+const CPG_SAMPLE: f64 = 0.01;
+
+/// The RK4 step of `SimOptions::default()`.
+fn default_rk4_dt() -> f64 {
+    match SimOptions::default().integrator {
+        Integrator::Rk4 { dt } => dt,
+        Integrator::DormandPrince(o) => o.h_init,
+    }
+}
+
+/// Simulates eq. (4.4) and returns (times, phases[k, i]). `theta0` None:
+/// random phases of `seed` (the stream (seed, 0, 0), as `shoal formation`).
+/// Every setting not given keeps its default: t_end 200 s, dt and
+/// sample_interval of `SimOptions::default()` (0.01 s, 0.1 s), omega 0,
+/// gamma 1, seed 1, RK4 (Dormand-Prince when `adaptive_tol` is given).
 #[pyfunction]
-#[pyo3(signature = (graph, theta0, t_end, dt=0.01, omega=0.0, gamma=1.0, sample_interval=0.1, adaptive_tol=None, parallel=false))]
+#[pyo3(signature = (graph, theta0=None, *, seed=None, t_end=None, dt=None, omega=None, gamma=None, sample_interval=None, adaptive_tol=None, parallel=false))]
 #[allow(clippy::too_many_arguments)]
 fn formation_simulate<'py>(
     py: Python<'py>,
     graph: &PhaseGraph,
-    theta0: PyReadonlyArray1<'py, f64>,
-    t_end: f64,
-    dt: f64,
-    omega: f64,
-    gamma: f64,
-    sample_interval: f64,
+    theta0: Option<PyReadonlyArray1<'py, f64>>,
+    seed: Option<u64>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+    omega: Option<f64>,
+    gamma: Option<f64>,
+    sample_interval: Option<f64>,
     adaptive_tol: Option<f64>,
     parallel: bool,
 ) -> PyResult<Series<'py>> {
-    let th0 = phases(&theta0)?;
-    let model = PhaseModel::new(graph.inner.clone(), omega, gamma).map_err(err)?;
+    let th0 = match &theta0 {
+        Some(a) => phases(a)?,
+        None => {
+            let n = graph.inner.len();
+            limits::check_vertices(n).map_err(err)?;
+            rng::initial_phases(seed.unwrap_or(SEED), 0, n)
+        }
+    };
+    let t_end = t_end.unwrap_or(SIMULATE_T_END);
+    let dt = dt.unwrap_or_else(default_rk4_dt);
+    let sample_interval = sample_interval.unwrap_or(SimOptions::default().sample_interval);
+    let model = PhaseModel::new(
+        graph.inner.clone(),
+        omega.unwrap_or(OMEGA),
+        gamma.unwrap_or(GAMMA),
+    )
+    .map_err(err)?;
     let integrator = match adaptive_tol {
         Some(tol) => Integrator::DormandPrince(DopriOptions {
             rtol: tol,
@@ -407,45 +461,58 @@ fn formation_order(
     Ok((r, s))
 }
 
-/// Jacobian of eq. (4.4) at theta (equals -gamma L on E*).
+/// Jacobian of eq. (4.4) at theta (equals -gamma L on E*); omega 0 and
+/// gamma 1 unless given.
 #[pyfunction]
-#[pyo3(signature = (graph, theta, omega=0.0, gamma=1.0))]
+#[pyo3(signature = (graph, theta, *, omega=None, gamma=None))]
 fn formation_jacobian<'py>(
     py: Python<'py>,
     graph: &PhaseGraph,
     theta: PyReadonlyArray1<'py, f64>,
-    omega: f64,
-    gamma: f64,
+    omega: Option<f64>,
+    gamma: Option<f64>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let model = PhaseModel::new(graph.inner.clone(), omega, gamma).map_err(err)?;
+    let model = PhaseModel::new(
+        graph.inner.clone(),
+        omega.unwrap_or(OMEGA),
+        gamma.unwrap_or(GAMMA),
+    )
+    .map_err(err)?;
     let j = spectrum::jacobian(&model, &phases(&theta)?).map_err(err)?;
     let n = j.nrows();
     let flat: Vec<f64> = (0..n * n).map(|k| j[(k / n, k % n)]).collect();
     PyArray1::from_vec(py, flat).reshape([n, n])
 }
 
-/// Monte Carlo of Theorem 4.2.5: dict with converged, fraction, final_errors, sync_times.
+/// Monte Carlo of Theorem 4.2.5: dict with converged, fraction, final_errors,
+/// sync_times. Defaults: seed 1, t_end 150 s, dt 0.02 s, tol 1e-6, omega 0,
+/// gamma 1.
 #[pyfunction]
-#[pyo3(signature = (graph, runs, seed, t_end, dt=0.02, tol=1e-6, omega=0.0, gamma=1.0))]
+#[pyo3(signature = (graph, runs, *, seed=None, t_end=None, dt=None, tol=None, omega=None, gamma=None))]
 #[allow(clippy::too_many_arguments)]
 fn formation_monte_carlo<'py>(
     py: Python<'py>,
     graph: &PhaseGraph,
     runs: usize,
-    seed: u64,
-    t_end: f64,
-    dt: f64,
-    tol: f64,
-    omega: f64,
-    gamma: f64,
+    seed: Option<u64>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+    tol: Option<f64>,
+    omega: Option<f64>,
+    gamma: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let model = PhaseModel::new(graph.inner.clone(), omega, gamma).map_err(err)?;
+    let model = PhaseModel::new(
+        graph.inner.clone(),
+        omega.unwrap_or(OMEGA),
+        gamma.unwrap_or(GAMMA),
+    )
+    .map_err(err)?;
     let o = MonteCarloOptions {
         runs,
-        seed,
-        t_end,
-        dt,
-        tol,
+        seed: seed.unwrap_or(SEED),
+        t_end: t_end.unwrap_or(MONTE_CARLO_T_END),
+        dt: dt.unwrap_or(MONTE_CARLO_DT),
+        tol: tol.unwrap_or(MONTE_CARLO_TOL),
         parallel: true,
     };
     let r = py
@@ -460,42 +527,57 @@ fn formation_monte_carlo<'py>(
 }
 
 /// Coupling through a radio channel (rate, delay, quantization): dict with
-/// times, errors, final_phases, steady_max, steady_mean.
+/// times, errors, final_phases, steady_max, steady_mean. Defaults: omega
+/// and gamma of Fig. 4.6 (`CoupledCpgParams::fig46()`, 4.69 rad/s, 1.5/s),
+/// the channel of `Channel::default()` (0.01 s period, no delay, exact
+/// phases, "from-sample"), dt 0.01 s, steady fraction 0.2.
 #[pyfunction]
-#[pyo3(signature = (graph, theta0, t_end, dt=0.01, omega=4.69, gamma=1.5, sample_period=0.01, delay=0.0, bits=None, receiver="from-sample", steady_fraction=0.2))]
+#[pyo3(signature = (graph, theta0, t_end, *, dt=None, omega=None, gamma=None, sample_period=None, delay=None, bits=None, receiver=None, steady_fraction=None))]
 #[allow(clippy::too_many_arguments)]
 fn formation_channel<'py>(
     py: Python<'py>,
     graph: &PhaseGraph,
     theta0: PyReadonlyArray1<'py, f64>,
     t_end: f64,
-    dt: f64,
-    omega: f64,
-    gamma: f64,
-    sample_period: f64,
-    delay: f64,
+    dt: Option<f64>,
+    omega: Option<f64>,
+    gamma: Option<f64>,
+    sample_period: Option<f64>,
+    delay: Option<f64>,
     bits: Option<u32>,
-    receiver: &str,
-    steady_fraction: f64,
+    receiver: Option<&str>,
+    steady_fraction: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let receiver = match receiver.to_ascii_lowercase().replace('_', "-").as_str() {
-        "hold" => Receiver::Hold,
-        "from-sample" => Receiver::FromSample,
-        "from-arrival" => Receiver::FromArrival,
-        other => {
-            return Err(errors::parameter(format!(
-                "unknown receiver {other:?} (expected \"hold\", \"from-sample\" or \"from-arrival\")"
-            )));
-        }
+    let d = Channel::default();
+    let receiver = match receiver.map(|r| r.to_ascii_lowercase().replace('_', "-")) {
+        None => d.receiver,
+        Some(r) => match r.as_str() {
+            "hold" => Receiver::Hold,
+            "from-sample" => Receiver::FromSample,
+            "from-arrival" => Receiver::FromArrival,
+            other => {
+                return Err(errors::parameter(format!(
+                    "unknown receiver {other:?} (expected \"hold\", \"from-sample\" or \"from-arrival\")"
+                )));
+            }
+        },
     };
     let th0 = phases(&theta0)?;
-    let model = PhaseModel::new(graph.inner.clone(), omega, gamma).map_err(err)?;
+    let fig46 = CoupledCpgParams::fig46();
+    let model = PhaseModel::new(
+        graph.inner.clone(),
+        omega.unwrap_or(fig46.omega),
+        gamma.unwrap_or(fig46.gamma),
+    )
+    .map_err(err)?;
     let ch = Channel {
-        sample_period,
-        delay,
-        bits,
+        sample_period: sample_period.unwrap_or(d.sample_period),
+        delay: delay.unwrap_or(d.delay),
+        bits: bits.or(d.bits),
         receiver,
     };
+    let dt = dt.unwrap_or(CHANNEL_DT);
+    let steady_fraction = steady_fraction.unwrap_or(CHANNEL_STEADY_FRACTION);
     let r = py
         .detach(|| channel::simulate_channel(&model, &th0, &ch, t_end, dt, steady_fraction))
         .map_err(err)?;
@@ -509,39 +591,46 @@ fn formation_channel<'py>(
 }
 
 /// Coupled 3-joint CPGs of eq. (4.9): returns (times, phases[k, i, m],
-/// angles[k, i, m]); defaults are the values of Fig. 4.6.
+/// angles[k, i, m]); the CPG settings not given are those of Fig. 4.6
+/// (`CoupledCpgParams::fig46()`); t_end 30 s, dt 1 ms, sample 10 ms.
 #[pyfunction]
-#[pyo3(signature = (graph, first_phases, t_end, dt=1e-3, sample=0.01, omega=4.69, amplitudes=(0.26, 0.44, 0.52), biases=(-1.33, -1.85), alpha=8.72, mu=4.36, gamma=1.5, t_on=2.0))]
+#[pyo3(signature = (graph, first_phases, t_end=None, *, dt=None, sample=None, omega=None, amplitudes=None, biases=None, alpha=None, mu=None, gamma=None, t_on=None))]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn formation_coupled_cpgs<'py>(
     py: Python<'py>,
     graph: &PhaseGraph,
     first_phases: Vec<f64>,
-    t_end: f64,
-    dt: f64,
-    sample: f64,
-    omega: f64,
-    amplitudes: (f64, f64, f64),
-    biases: (f64, f64),
-    alpha: f64,
-    mu: f64,
-    gamma: f64,
-    t_on: f64,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+    sample: Option<f64>,
+    omega: Option<f64>,
+    amplitudes: Option<(f64, f64, f64)>,
+    biases: Option<(f64, f64)>,
+    alpha: Option<f64>,
+    mu: Option<f64>,
+    gamma: Option<f64>,
+    t_on: Option<f64>,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     Bound<'py, numpy::PyArray3<f64>>,
     Bound<'py, numpy::PyArray3<f64>>,
 )> {
+    let d = CoupledCpgParams::fig46();
     let p = CoupledCpgParams {
-        omega,
-        amplitudes: [amplitudes.0, amplitudes.1, amplitudes.2],
-        biases: [biases.0, biases.1],
-        alpha,
-        mu,
-        gamma,
-        t_on,
-        sign: 1.0,
+        omega: omega.unwrap_or(d.omega),
+        amplitudes: amplitudes.map(|a| [a.0, a.1, a.2]).unwrap_or(d.amplitudes),
+        biases: biases.map(|b| [b.0, b.1]).unwrap_or(d.biases),
+        alpha: alpha.unwrap_or(d.alpha),
+        mu: mu.unwrap_or(d.mu),
+        gamma: gamma.unwrap_or(d.gamma),
+        t_on: t_on.unwrap_or(d.t_on),
+        ..d
     };
+    let (t_end, dt, sample) = (
+        t_end.unwrap_or(CPG_T_END),
+        dt.unwrap_or(CPG_DT),
+        sample.unwrap_or(CPG_SAMPLE),
+    );
     let r = py
         .detach(|| simulate_coupled_cpgs(&graph.inner, &p, &first_phases, t_end, dt, sample))
         .map_err(err)?;

@@ -55,16 +55,54 @@ type SnowdriftOut<'py> = (Arr2<'py>, Vec<(f64, f64)>, Vec<f64>);
 /// A maximal Nash subset `(xs, ys)`.
 type Subset = (Vec<Vec<f64>>, Vec<Vec<f64>>);
 
-fn stage(strategies: &str, b: f64, c: f64, m: u32) -> PyResult<StageGame> {
+// Defaults of the functions below: b, c and m are those of the thesis's
+// stage game (`StageGame::thesis()`), the Fermi process's settings those of
+// `FermiParams::thesis`; the rest, which shoal-games has no constant for,
+// are named here.
+
+/// Cooperation coefficient k of the snowdrift game and the stage matrix.
+const K: f64 = 0.5;
+/// k of `shoal games equilibria` (`shoal.games.ch5.equilibria`).
+const EQUILIBRIA_K: f64 = 0.45;
+/// Table 5.1's k sweep: range and grid points.
+const TABLE_K_MIN: f64 = 0.01;
+const TABLE_K_MAX: f64 = 2.5;
+const TABLE_GRID: usize = 200;
+/// Tolerance of the correlated-equilibrium test.
+const CORRELATED_TOL: f64 = 1e-9;
+/// RK4 step of the replicator dynamics.
+const REPLICATOR_DT: f64 = 0.01;
+/// Grid resolution of the flow pattern (Fig. 5.2).
+const FLOW_RESOLUTION: usize = 30;
+/// Runs per eta and master seed of the Fermi sweep (as `shoal games fermi`).
+const FERMI_RUNS: u64 = 10_000;
+const FERMI_SEED: u64 = 1;
+
+/// b, c and m given, or the thesis's (`StageGame::thesis()`: 1.5, 1, 5).
+fn bcm(b: Option<f64>, c: Option<f64>, m: Option<u32>) -> (f64, f64, u32) {
+    let t = StageGame::thesis();
+    (b.unwrap_or(t.b()), c.unwrap_or(t.c()), m.unwrap_or(t.m()))
+}
+
+fn stage(strategies: &str, b: Option<f64>, c: Option<f64>, m: Option<u32>) -> PyResult<StageGame> {
     let s = parse_strategies(strategies).map_err(err)?;
+    let (b, c, m) = bcm(b, c, m);
     StageGame::new(&s, b, c, m).map_err(err)
 }
 
 /// The snowdrift game (5.1): `(matrix, [NE1, NE2, NE3], [S_NE12, S_NE3, S_CC])`
-/// with the closed forms (5.2)-(5.4) and (5.6).
+/// with the closed forms (5.2)-(5.4) and (5.6). Defaults: b and c of the
+/// thesis's stage game (1.5, 1), k = 0.5.
 #[pyfunction]
-fn games_snowdrift<'py>(py: Python<'py>, b: f64, c: f64, k: f64) -> PyResult<SnowdriftOut<'py>> {
-    let g = Snowdrift::new(b, c, k).map_err(err)?;
+#[pyo3(signature = (b=None, c=None, k=None))]
+fn games_snowdrift<'py>(
+    py: Python<'py>,
+    b: Option<f64>,
+    c: Option<f64>,
+    k: Option<f64>,
+) -> PyResult<SnowdriftOut<'py>> {
+    let (b, c, _) = bcm(b, c, None);
+    let g = Snowdrift::new(b, c, k.unwrap_or(K)).map_err(err)?;
     Ok((
         array2(py, &g.matrix())?,
         g.nash_closed_form().to_vec(),
@@ -74,17 +112,19 @@ fn games_snowdrift<'py>(py: Python<'py>, b: f64, c: f64, k: f64) -> PyResult<Sno
 
 /// The stage matrix A(k) (eq. 5.7) and the expected mutual-cooperation
 /// rounds N_cc of the reactive strategies `strategies` (a spec string).
+/// Defaults: b, c, m of `StageGame::thesis()` (1.5, 1, 5), k = 0.5.
 #[pyfunction]
+#[pyo3(signature = (strategies, b=None, c=None, m=None, k=None))]
 fn games_stage_matrix<'py>(
     py: Python<'py>,
     strategies: &str,
-    b: f64,
-    c: f64,
-    m: u32,
-    k: f64,
+    b: Option<f64>,
+    c: Option<f64>,
+    m: Option<u32>,
+    k: Option<f64>,
 ) -> PyResult<(Arr2<'py>, Arr2<'py>)> {
     let g = stage(strategies, b, c, m)?;
-    let a = g.matrix(k).map_err(err)?;
+    let a = g.matrix(k.unwrap_or(K)).map_err(err)?;
     Ok((array2(py, &a)?, array2(py, g.ncc())?))
 }
 
@@ -148,15 +188,17 @@ fn games_correlated<'py>(
     Ok(d)
 }
 
-/// Whether the joint distribution `p` is a correlated equilibrium of (a, b).
+/// Whether the joint distribution `p` is a correlated equilibrium of (a, b)
+/// (tolerance 1e-9 unless given).
 #[pyfunction]
-#[pyo3(signature = (a, b, p, tol=1e-9))]
+#[pyo3(signature = (a, b, p, tol=None))]
 fn games_is_correlated(
     a: PyReadonlyArray2<'_, f64>,
     b: PyReadonlyArray2<'_, f64>,
     p: PyReadonlyArray2<'_, f64>,
-    tol: f64,
+    tol: Option<f64>,
 ) -> PyResult<bool> {
+    let tol = tol.unwrap_or(CORRELATED_TOL);
     let game = Bimatrix::new(matrix_from(&a)?, matrix_from(&b)?).map_err(err)?;
     let pv = p.as_array();
     let rows: Vec<Vec<f64>> = pv.rows().into_iter().map(|r| r.to_vec()).collect();
@@ -189,17 +231,19 @@ fn games_rest_points<'py>(
     sets.iter().map(|r| rest_dict(py, r)).collect()
 }
 
-/// A trajectory of (5.8): `(t, x)` with `x` of shape (samples, n).
+/// A trajectory of (5.8): `(t, x)` with `x` of shape (samples, n); RK4 step
+/// 0.01 and every step recorded unless given.
 #[pyfunction]
-#[pyo3(signature = (a, x0, t_end, dt=0.01, every=1))]
+#[pyo3(signature = (a, x0, t_end, dt=None, every=None))]
 fn games_replicator<'py>(
     py: Python<'py>,
     a: PyReadonlyArray2<'py, f64>,
     x0: Vec<f64>,
     t_end: f64,
-    dt: f64,
-    every: usize,
+    dt: Option<f64>,
+    every: Option<usize>,
 ) -> PyResult<(Arr1<'py>, Arr2<'py>)> {
+    let (dt, every) = (dt.unwrap_or(REPLICATOR_DT), every.unwrap_or(1));
     let rep = Replicator::new(matrix_from(&a)?).map_err(err)?;
     let tr = py
         .detach(|| rep.integrate(&x0, t_end, dt, every))
@@ -207,14 +251,16 @@ fn games_replicator<'py>(
     Ok((PyArray1::from_vec(py, tr.t), rows2(py, &tr.x)?))
 }
 
-/// The flow pattern (Fig. 5.2) on the simplex grid of the given resolution:
-/// `(x, dx, speed)` arrays.
+/// The flow pattern (Fig. 5.2) on the simplex grid of the given resolution
+/// (30 unless given): `(x, dx, speed)` arrays.
 #[pyfunction]
+#[pyo3(signature = (a, resolution=None))]
 fn games_flow_grid<'py>(
     py: Python<'py>,
     a: PyReadonlyArray2<'py, f64>,
-    resolution: usize,
+    resolution: Option<usize>,
 ) -> PyResult<(Arr2<'py>, Arr2<'py>, Arr1<'py>)> {
+    let resolution = resolution.unwrap_or(FLOW_RESOLUTION);
     let rep = Replicator::new(matrix_from(&a)?).map_err(err)?;
     let g = rep.flow_grid(resolution).map_err(err)?;
     let xs: Vec<Vec<f64>> = g.iter().map(|p| p.x.clone()).collect();
@@ -229,20 +275,27 @@ fn games_flow_grid<'py>(
 
 /// Table 5.1 by a k sweep: dict with `bifurcations`, `bifurcations_raw`
 /// and `rows` (dicts with k_lo, k_hi, at_bifurcation, k, rest_points).
+/// Defaults: b, c, m of `StageGame::thesis()`, k from 0.01 to 2.5 on 200
+/// points.
 #[pyfunction]
-#[pyo3(signature = (strategies, b, c, m, k_min=0.01, k_max=2.5, grid=200))]
+#[pyo3(signature = (strategies, b=None, c=None, m=None, k_min=None, k_max=None, grid=None))]
 #[allow(clippy::too_many_arguments)]
 fn games_table<'py>(
     py: Python<'py>,
     strategies: &str,
-    b: f64,
-    c: f64,
-    m: u32,
-    k_min: f64,
-    k_max: f64,
-    grid: usize,
+    b: Option<f64>,
+    c: Option<f64>,
+    m: Option<u32>,
+    k_min: Option<f64>,
+    k_max: Option<f64>,
+    grid: Option<usize>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = stage(strategies, b, c, m)?;
+    let (k_min, k_max, grid) = (
+        k_min.unwrap_or(TABLE_K_MIN),
+        k_max.unwrap_or(TABLE_K_MAX),
+        grid.unwrap_or(TABLE_GRID),
+    );
     let t = py
         .detach(|| replicator::bifurcation_table(&g, k_min, k_max, grid))
         .map_err(err)?;
@@ -271,42 +324,48 @@ fn games_table<'py>(
 /// The Fermi sweep of Fig. 5.3 (section 5.3): dict of numpy arrays `eta`,
 /// `shares` (etas x strategies), `eps_k`, `frac_k_max`, `mean_k`,
 /// `mean_games`, `absorbed`, plus `stage_games`. The GIL is released;
-/// Ctrl-C cancels (KeyboardInterrupt).
+/// Ctrl-C cancels (KeyboardInterrupt). Defaults: b, c, m of
+/// `StageGame::thesis()`; population, beta, k0, k_min, k_max and the cap on
+/// games of `FermiParams::thesis` (12, 2, 0.5, 0.1, 1.5, 10^7); 10 000 runs
+/// per eta, seed 1.
 #[pyfunction]
-#[pyo3(signature = (strategies, b, c, m, etas, runs, seed, population=12, beta=2.0, k0=0.5, k_min=0.1, k_max=1.5, max_games=10_000_000, fixed_games=None))]
+#[pyo3(signature = (strategies, etas, *, b=None, c=None, m=None, runs=None, seed=None, population=None, beta=None, k0=None, k_min=None, k_max=None, max_games=None, fixed_games=None))]
 #[allow(clippy::too_many_arguments)]
 fn games_fermi_sweep<'py>(
     py: Python<'py>,
     strategies: &str,
-    b: f64,
-    c: f64,
-    m: u32,
     etas: Vec<f64>,
-    runs: u64,
-    seed: u64,
-    population: usize,
-    beta: f64,
-    k0: f64,
-    k_min: f64,
-    k_max: f64,
-    max_games: u64,
+    b: Option<f64>,
+    c: Option<f64>,
+    m: Option<u32>,
+    runs: Option<u64>,
+    seed: Option<u64>,
+    population: Option<usize>,
+    beta: Option<f64>,
+    k0: Option<f64>,
+    k_min: Option<f64>,
+    k_max: Option<f64>,
+    max_games: Option<u64>,
     fixed_games: Option<u64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = stage(strategies, b, c, m)?;
     if etas.is_empty() {
         return Err(errors::parameter("etas must not be empty"));
     }
+    let (runs, seed) = (runs.unwrap_or(FERMI_RUNS), seed.unwrap_or(FERMI_SEED));
+    let t = FermiParams::thesis(etas[0]);
     let base = FermiParams {
-        population,
-        beta,
-        eta: etas[0],
-        k0,
-        k_min,
-        k_max,
-        run_length: match fixed_games {
-            Some(games) => RunLength::Fixed { games },
-            None => RunLength::UntilAbsorbed { max_games },
+        population: population.unwrap_or(t.population),
+        beta: beta.unwrap_or(t.beta),
+        k0: k0.unwrap_or(t.k0),
+        k_min: k_min.unwrap_or(t.k_min),
+        k_max: k_max.unwrap_or(t.k_max),
+        run_length: match (fixed_games, max_games) {
+            (Some(games), _) => RunLength::Fixed { games },
+            (None, Some(max_games)) => RunLength::UntilAbsorbed { max_games },
+            (None, None) => t.run_length,
         },
+        ..t
     };
     let cancel = AtomicBool::new(false);
     let mut signal: Option<PyErr> = None;
@@ -354,6 +413,7 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GAMES_TFT", (TFT.u, TFT.p, TFT.q))?;
     m.add("GAMES_STFT", (STFT.u, STFT.p, STFT.q))?;
     m.add("GAMES_THESIS_ETAS", fermi::thesis_etas().to_vec())?;
+    m.add("GAMES_EQUILIBRIA_K", EQUILIBRIA_K)?;
     m.add_function(wrap_pyfunction!(games_snowdrift, m)?)?;
     m.add_function(wrap_pyfunction!(games_stage_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(games_nash, m)?)?;

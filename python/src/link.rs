@@ -188,19 +188,27 @@ fn link_message_specs(py: Python<'_>) -> PyResult<Bound<'_, PyAny>> {
     to_py(py, &Value::Array(v))
 }
 
-/// The phase-broadcast budget of a shared channel (8N1).
+/// Seed of `link_simulate` when not given.
+const LINK_SIMULATE_SEED: u64 = 1;
+
+/// The phase-broadcast budget of a shared channel (8N1); utilization and
+/// heartbeat rate default to `BudgetConfig::new`'s (1, 1 Hz).
 #[pyfunction]
-#[pyo3(signature = (baud, fish, utilization = 1.0, heartbeat_hz = 1.0))]
+#[pyo3(signature = (baud, fish, utilization = None, heartbeat_hz = None))]
 fn link_budget(
     py: Python<'_>,
     baud: u32,
     fish: u32,
-    utilization: f64,
-    heartbeat_hz: f64,
+    utilization: Option<f64>,
+    heartbeat_hz: Option<f64>,
 ) -> PyResult<Bound<'_, PyAny>> {
     let mut c = BudgetConfig::new(baud, fish);
-    c.utilization = utilization;
-    c.heartbeat_hz = heartbeat_hz;
+    if let Some(v) = utilization {
+        c.utilization = v;
+    }
+    if let Some(v) = heartbeat_hz {
+        c.heartbeat_hz = v;
+    }
     let b = shoal_link::budget(&c).map_err(err)?;
     to_py(
         py,
@@ -214,41 +222,67 @@ fn link_budget(
 
 /// Runs a host and `fish` robots (shoal-fish's on-board program at 50 Hz) on
 /// the simulated radio in simulated time; logs to an MCAP file if
-/// `mcap_path` is given. Returns a summary dict.
+/// `mcap_path` is given. Returns a summary dict. What is not given keeps
+/// `SimLinkConfig::new`'s defaults (shoal-fish): seed 1, one command at
+/// 0.5 s (1 Hz, X = 0), 9600 baud, a perfect radio, the robot's feedback
+/// and phase rates (10 Hz, 4 Hz).
 #[pyfunction]
-#[pyo3(signature = (fish, duration, seed, schedule, baud = 9600, loss = 0.0, ber = 0.0,
-    latency_ms = 0.0, host_silent_after = None, feedback_hz = 10.0, phase_hz = 4.0, mcap_path = None))]
+#[pyo3(signature = (fish, duration, seed = None, schedule = None, *, baud = None, loss = None,
+    ber = None, latency_ms = None, host_silent_after = None, feedback_hz = None, phase_hz = None,
+    mcap_path = None))]
 #[allow(clippy::too_many_arguments)]
 fn link_simulate(
     py: Python<'_>,
     fish: usize,
     duration: f64,
-    seed: u64,
-    schedule: Vec<(f64, f64, f64)>,
-    baud: u32,
-    loss: f64,
-    ber: f64,
-    latency_ms: f64,
+    seed: Option<u64>,
+    schedule: Option<Vec<(f64, f64, f64)>>,
+    baud: Option<u32>,
+    loss: Option<f64>,
+    ber: Option<f64>,
+    latency_ms: Option<f64>,
     host_silent_after: Option<f64>,
-    feedback_hz: f64,
-    phase_hz: f64,
+    feedback_hz: Option<f64>,
+    phase_hz: Option<f64>,
     mcap_path: Option<String>,
 ) -> PyResult<Bound<'_, PyAny>> {
-    if !(latency_ms.is_finite() && latency_ms >= 0.0) {
+    if let Some(latency_ms) = latency_ms
+        && !(latency_ms.is_finite() && latency_ms >= 0.0)
+    {
         return Err(errors::parameter(format!(
             "latency_ms = {latency_ms} is invalid"
         )));
     }
-    let mut c = SimLinkConfig::new(fish, duration, seed);
-    c.radio.baud = baud;
-    c.radio.loss = loss;
-    c.radio.bit_error_rate = ber;
-    c.radio.latency_ns = (latency_ms * 1e6) as u64;
-    c.schedule = schedule
-        .into_iter()
-        .map(|(t_s, nu, x)| GaitStep { t_s, nu, x })
-        .collect();
+    let mut c = SimLinkConfig::new(fish, duration, seed.unwrap_or(LINK_SIMULATE_SEED));
+    if let Some(v) = baud {
+        c.radio.baud = v;
+    }
+    if let Some(v) = loss {
+        c.radio.loss = v;
+    }
+    if let Some(v) = ber {
+        c.radio.bit_error_rate = v;
+    }
+    if let Some(v) = latency_ms {
+        c.radio.latency_ns = (v * 1e6) as u64;
+    }
+    if let Some(steps) = schedule {
+        c.schedule = steps
+            .into_iter()
+            .map(|(t_s, nu, x)| GaitStep { t_s, nu, x })
+            .collect();
+    }
     c.host_silent_after_s = host_silent_after;
+    // A rate not given is the robot's own (its period; 0 = off).
+    let hz = |period_us: u32| {
+        if period_us == 0 {
+            0.0
+        } else {
+            1e6 / f64::from(period_us)
+        }
+    };
+    let feedback_hz = feedback_hz.unwrap_or(hz(c.robot.feedback_period_us));
+    let phase_hz = phase_hz.unwrap_or(hz(c.robot.phase_period_us));
     let control_hz = 1e6 / f64::from(c.robot.control_period_us);
     set_rates(&mut c.robot, control_hz, feedback_hz, phase_hz)
         .map_err(|e| errors::parameter(e.to_string()))?;

@@ -159,18 +159,27 @@ fn sim_run<'py>(
     Ok(d)
 }
 
+/// `sim_measure`'s run: duration and settling time, s (section 3.3.3).
+const MEASURE_DURATION: f64 = 12.0;
+const MEASURE_SETTLE: f64 = 6.0;
+
 /// One fish in open water under a constant (freq, offset) command: returns
 /// (speed m/s, radius m, yaw rate rad/s, joint amplitudes) after `settle` s.
+/// Defaults: offset 0, 12 s, settle 6 s, dt that of a scenario (1 ms).
 #[pyfunction]
-#[pyo3(signature = (freq, offset, duration = 12.0, settle = 6.0, dt = 1e-3))]
+#[pyo3(signature = (freq, offset = None, *, duration = None, settle = None, dt = None))]
 fn sim_measure<'py>(
     py: Python<'py>,
     freq: f64,
-    offset: f64,
-    duration: f64,
-    settle: f64,
-    dt: f64,
+    offset: Option<f64>,
+    duration: Option<f64>,
+    settle: Option<f64>,
+    dt: Option<f64>,
 ) -> PyResult<(f64, f64, f64, Bound<'py, PyArray1<f64>>)> {
+    let offset = offset.unwrap_or(0.0);
+    let duration = duration.unwrap_or(MEASURE_DURATION);
+    let settle = settle.unwrap_or(MEASURE_SETTLE);
+    let dt = dt.unwrap_or(shoal_sim2d::scenario::DEFAULT_DT);
     let m = py
         .detach(|| {
             let table = shoal_sim2d::default_speed_table()?;
@@ -212,28 +221,35 @@ fn scenario_toml(s: &Scenario) -> PyResult<String> {
 }
 
 /// A swim or turn scenario (one fish in open water under one constant
-/// command, `Scenario::single`) as TOML; what is not given keeps the
-/// simulator's defaults (seed 1, dt 1 ms).
+/// command, `Scenario::single`) as TOML; what is not given keeps its
+/// default: swim 2.5 Hz, X = 0, for a scenario file's duration (20 s, as
+/// `shoal sim swim`); turn 1 Hz, X = 1 rad, 30 s (Fig. 3.7); the
+/// simulator's seed (1) and dt (1 ms).
 #[pyfunction]
-#[pyo3(signature = (kind, freq, offset, duration, *, seed=None, dt=None))]
+#[pyo3(signature = (kind, *, freq=None, offset=None, duration=None, seed=None, dt=None))]
 fn sim_single_scenario(
     kind: &str,
-    freq: f64,
-    offset: f64,
-    duration: f64,
+    freq: Option<f64>,
+    offset: Option<f64>,
+    duration: Option<f64>,
     seed: Option<u64>,
     dt: Option<f64>,
 ) -> PyResult<String> {
-    let kind = match kind {
-        "swim" => SimKind::Swim,
-        "turn" => SimKind::Turn,
+    let (kind, d) = match kind {
+        "swim" => (SimKind::Swim, shoal_sim2d::scenario::SWIM_DEFAULTS),
+        "turn" => (SimKind::Turn, shoal_sim2d::scenario::TURN_DEFAULTS),
         other => {
             return Err(errors::parameter(format!(
                 "kind {other:?}: expected \"swim\" or \"turn\""
             )));
         }
     };
-    let mut s = Scenario::single(kind, freq, offset, duration);
+    let mut s = Scenario::single(
+        kind,
+        freq.unwrap_or(d.freq),
+        offset.unwrap_or(d.offset),
+        duration.unwrap_or(d.duration),
+    );
     if let Some(v) = seed {
         s.seed = v;
     }
@@ -244,7 +260,10 @@ fn sim_single_scenario(
 }
 
 /// The obstacle experiment of section 6.3 (`Scenario::obstacle`, the
-/// thesis tank) as TOML; what is not given keeps the simulator's defaults.
+/// thesis tank) as TOML; what is not given keeps the simulator's defaults
+/// (`ObstacleScenario::default()`: 5 fish, obstacle 1, 100 tasks; seed 1;
+/// dt `shoal_sim2d::scenario::OBSTACLE_DT`, the obstacle scenarios' 2 ms, as
+/// `shoal sim obstacle`).
 #[pyfunction]
 #[pyo3(signature = (*, fish=None, number=None, tasks=None, seed=None, fixed_pushers=None, dt=None))]
 fn sim_obstacle_scenario(
@@ -268,9 +287,7 @@ fn sim_obstacle_scenario(
     o.fixed_pushers = fixed_pushers;
     let defaults = Scenario::single(SimKind::Obstacle, 0.0, 0.0, 0.0);
     let mut s = Scenario::obstacle(o, seed.unwrap_or(defaults.seed));
-    if let Some(v) = dt {
-        s.dt = v;
-    }
+    s.dt = dt.unwrap_or(shoal_sim2d::scenario::OBSTACLE_DT);
     scenario_toml(&s)
 }
 
@@ -336,11 +353,10 @@ fn sim_formation_scenario_toml(
     }
     f.initial_phases = initial_phases;
     // The defaults a scenario file gets (duration 20 s, seed 1).
-    let defaults = Scenario::from_toml_str("kind = \"formation\"", "<defaults>").map_err(to_py)?;
     let mut s = Scenario::formation(
         f,
-        duration.unwrap_or(defaults.duration),
-        seed.unwrap_or(defaults.seed),
+        duration.unwrap_or(shoal_sim2d::scenario::DEFAULT_DURATION),
+        seed.unwrap_or(shoal_sim2d::scenario::DEFAULT_SEED),
     );
     if let (Some(v), Some(t)) = (tank_length, s.tank.as_mut()) {
         t.length = v;

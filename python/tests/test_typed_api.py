@@ -6,13 +6,14 @@ ModelSpec, and the package ships the `shoal` command line."""
 from __future__ import annotations
 
 import io
+import math
 import os
 import pydoc
 import re
 import subprocess
 import sys
 from pathlib import Path
-from typing import List, Optional, Sequence, Tuple
+from typing import Callable, List, Optional, Sequence, Tuple
 
 import numpy as np
 import pytest
@@ -292,3 +293,75 @@ def test_pyproject_declares_the_console_script_and_the_wheel_profile() -> None:
     cargo = (ROOT / "Cargo.toml").read_text(encoding="utf-8")
     wheel = cargo.split("[profile.wheel]", 1)[1].split("\n[", 1)[0]
     assert 'inherits = "release"' in wheel and "debug = 0" in wheel and "strip = true" in wheel
+
+
+# ---- defaults belong to the native functions ----
+
+
+def test_wrappers_leave_the_defaults_to_rust() -> None:
+    """The .py wrappers spell no default value of their own: a setting not
+    given is None and the native function (python/src/*.rs) fills in the
+    crate's default."""
+    import inspect
+
+    from shoal import formation
+    from shoal.games import ch5
+
+    checked: List[Callable[..., object]] = [
+        link.encode, link.budget, link.simulate,
+        ch5.snowdrift, ch5.stage_matrix, ch5.mutual_cooperation, ch5.equilibria, ch5.table_5_1,
+        ch5.fermi_sweep, ch5.replicator, ch5.flow_grid, ch5.is_correlated_equilibrium,
+        sim.swim, sim.turn, sim.obstacle, sim.measure, sim.formation,
+        formation.simulate, formation.jacobian, formation.monte_carlo,
+        formation.channel, formation.coupled_cpgs, cpg.servo_pulses, cpg.simulate,
+    ]
+    for f in checked:
+        for p in inspect.signature(f).parameters.values():
+            d = p.default
+            numeric = isinstance(d, (int, float, tuple)) and not isinstance(d, bool)
+            assert not numeric, f"{f.__module__}.{f.__qualname__}({p.name}={d!r})"
+
+
+def test_native_defaults_are_the_documented_values() -> None:
+    from shoal import formation
+
+    theta = [0.0, math.pi / 4, 3.0, -3.0]
+    assert cpg.servo_pulses(theta) == cpg.servo_pulses(
+        theta, center_us=1500.0, us_per_rad=1800.0 / math.pi, min_us=600.0, max_us=2400.0
+    )
+    pair = formation.graph_from_neighbor_lists([[2], [1]])
+    a = formation.channel(pair, [2.79, 2.88], 2.0)
+    b = formation.channel(pair, [2.79, 2.88], 2.0, dt=0.01, omega=4.69, gamma=1.5,
+                          sample_period=0.01, delay=0.0, receiver="from-sample",
+                          steady_fraction=0.2)
+    np.testing.assert_array_equal(a["errors"], b["errors"])
+    assert a["steady_max"] == b["steady_max"]
+    c = formation.coupled_cpgs(pair, [2.79, 2.88], 3.0)
+    d = formation.coupled_cpgs(pair, [2.79, 2.88], 3.0, dt=1e-3, sample=0.01, omega=4.69,
+                               amplitudes=(0.26, 0.44, 0.52), biases=(-1.33, -1.85),
+                               alpha=8.72, mu=4.36, gamma=1.5, t_on=2.0)
+    for x, y in zip(c, d):
+        np.testing.assert_array_equal(x, y)
+    assert len(formation.coupled_cpgs(pair, [2.79, 2.88])[0]) == 3001  # 30 s every 10 ms
+    g = formation.diamond([2, 3, 2]).graph()
+    s1 = formation.simulate(g, t_end=5.0)
+    s2 = formation.simulate(g, formation.random_phases(len(g), 1), t_end=5.0, dt=0.01,
+                            omega=0.0, gamma=1.0, sample_interval=0.1)
+    np.testing.assert_array_equal(s1.phases, s2.phases)
+    np.testing.assert_array_equal(s1.times, s2.times)
+    assert formation.simulate(g, sample_interval=50.0).times[-1] == pytest.approx(200.0)
+    j = formation.jacobian(g, g.antiphase_point())
+    np.testing.assert_array_equal(j, formation.jacobian(g, g.antiphase_point(), omega=0.0, gamma=1.0))
+    m1 = formation.monte_carlo(g, 3, t_end=5.0)
+    m2 = formation.monte_carlo(g, 3, seed=1, t_end=5.0, dt=0.02, tol=1e-6, omega=0.0, gamma=1.0)
+    np.testing.assert_array_equal(m1["final_errors"], m2["final_errors"])
+    assert sim.normalize(sim.obstacle()) == sim.normalize(sim.obstacle(dt=0.002))
+    assert link.budget(9600, 5) == link.budget(9600, 5, 1.0, 1.0)
+    assert link.encode("stop") == link.encode("stop", seq=0, src=0, dst=255, flags=0, epoch=0)
+    from shoal.games import ch5
+
+    np.testing.assert_array_equal(ch5.stage_matrix(), ch5.stage_matrix(ch5.THESIS_STRATEGIES, 1.5, 1.0, 5, 0.5))
+    np.testing.assert_array_equal(ch5.snowdrift()[0], ch5.snowdrift(1.5, 1.0, 0.5)[0])
+    assert [(r.kind, r.cls) for r in ch5.equilibria()] == [
+        (r.kind, r.cls) for r in ch5.equilibria(k=0.45)
+    ]

@@ -347,15 +347,7 @@ fn write_stdout(bytes: &[u8]) -> CliResult {
     }
 }
 
-/// Wraps an angle into (-pi, pi].
-fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    let mut w = a.rem_euclid(t);
-    if w > std::f64::consts::PI {
-        w -= t;
-    }
-    w
-}
+use shoal_math::wrap_pi as wrap;
 
 /// The default job until the simulator exists: runs the Fig. 3.5 behaviour
 /// sequence (fast forward, slow forward, gentle left, sharp right) through

@@ -9,7 +9,9 @@ use std::time::{Duration, Instant};
 use shoal_link::live::LiveAddr;
 use shoal_sim2d::log::{LogMeta, SimLog};
 
-use shoal_sim2d::scenario::ObstacleScenario;
+use shoal_sim2d::scenario::{
+    DEFAULT_DURATION, DEFAULT_SEED, OBSTACLE_DT, ObstacleScenario, SWIM_DEFAULTS, TURN_DEFAULTS,
+};
 use shoal_sim2d::serve::{RadioLayout, ServeConfig, ServeSummary, Server};
 use shoal_sim2d::{Flow, FormationScenario, Kind, Monitor, RunOutput, Scenario};
 
@@ -36,9 +38,9 @@ pub struct SimArgs {
 #[derive(Debug, clap::Subcommand)]
 pub enum SimCommand {
     /// One fish swimming straight at a gait: its steady speed.
-    Swim(SingleArgs),
+    Swim(SwimArgs),
     /// One fish turning at a gait: its radius and yaw rate.
-    Turn(SingleArgs),
+    Turn(TurnArgs),
     /// The obstacle-removal game in the tank (thesis ch. 6, Table 6.3).
     Obstacle(ObstacleArgs),
     /// A diamond formation swimming forward, coupled over the radio (sec. 4.3).
@@ -100,17 +102,40 @@ pub struct RunCommon {
     pub dt: Option<f64>,
 }
 
-/// `shoal sim swim|turn`.
+/// `shoal sim swim` (defaults: `shoal_sim2d::scenario::SWIM_DEFAULTS`).
 #[derive(Debug, Clone, clap::Args)]
-pub struct SingleArgs {
+pub struct SwimArgs {
     /// Frequency nu, Hz.
-    #[arg(long, default_value_t = 2.5, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = SWIM_DEFAULTS.freq, allow_negative_numbers = true)]
     pub freq: f64,
     /// Offset X, rad (> 0 turns right).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = SWIM_DEFAULTS.offset, allow_negative_numbers = true)]
     pub offset: f64,
     /// Duration, s.
-    #[arg(long, default_value_t = DURATION, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = SWIM_DEFAULTS.duration, allow_negative_numbers = true)]
+    pub duration: f64,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub run: RunCommon,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub out: Outputs,
+    #[command(flatten)]
+    #[allow(missing_docs)]
+    pub watch: WatchArgs,
+}
+
+/// `shoal sim turn` (defaults: `shoal_sim2d::scenario::TURN_DEFAULTS`, Fig. 3.7).
+#[derive(Debug, Clone, clap::Args)]
+pub struct TurnArgs {
+    /// Frequency nu, Hz.
+    #[arg(long, default_value_t = TURN_DEFAULTS.freq, allow_negative_numbers = true)]
+    pub freq: f64,
+    /// Offset X, rad (> 0 turns right).
+    #[arg(long, default_value_t = TURN_DEFAULTS.offset, allow_negative_numbers = true)]
+    pub offset: f64,
+    /// Duration, s.
+    #[arg(long, default_value_t = TURN_DEFAULTS.duration, allow_negative_numbers = true)]
     pub duration: f64,
     #[command(flatten)]
     #[allow(missing_docs)]
@@ -361,8 +386,8 @@ fn check(name: &str, v: f64) -> CliResult<f64> {
     }
 }
 
-/// Default duration of `sim swim`, `turn` and `formation`, s.
-const DURATION: f64 = 20.0;
+/// Default duration of `sim formation`, s (a scenario file's).
+const DURATION: f64 = DEFAULT_DURATION;
 
 /// The seed, the physics step and the output paths given on the command
 /// line, applied over a scenario's own; then the scenario is validated.
@@ -394,14 +419,21 @@ fn bad_input(e: shoal_sim2d::SimError) -> CliError {
 }
 
 /// The scenario of `shoal sim swim` or `turn`.
-pub fn single_scenario(kind: Kind, a: &SingleArgs) -> CliResult<Scenario> {
+fn single_scenario(
+    kind: Kind,
+    freq: f64,
+    offset: f64,
+    duration: f64,
+    run: &RunCommon,
+    out: &Outputs,
+) -> CliResult<Scenario> {
     let s = Scenario::single(
         kind,
-        check("freq", a.freq)?,
-        check("offset", a.offset)?,
-        check("duration", a.duration)?,
+        check("freq", freq)?,
+        check("offset", offset)?,
+        check("duration", duration)?,
     );
-    finish(s, &a.run, &a.out)
+    finish(s, run, out)
 }
 
 /// The scenario of `shoal sim obstacle`.
@@ -412,8 +444,8 @@ pub fn obstacle_scenario(a: &ObstacleArgs) -> CliResult<Scenario> {
         tasks: a.tasks,
         ..ObstacleScenario::default()
     };
-    let mut s = Scenario::obstacle(cfg, 1);
-    s.dt = 2e-3;
+    let mut s = Scenario::obstacle(cfg, DEFAULT_SEED);
+    s.dt = OBSTACLE_DT;
     finish(s, &a.run, &a.out)
 }
 
@@ -898,8 +930,16 @@ pub fn run(a: SimArgs) -> CliResult {
     let (s, out, w) = match &a.command {
         SimCommand::Serve(a) => return serve(a),
         SimCommand::Default(d) => return default_demo(&watch(&d.watch, false)?),
-        SimCommand::Swim(a) => (single_scenario(Kind::Swim, a)?, &a.out, &a.watch),
-        SimCommand::Turn(a) => (single_scenario(Kind::Turn, a)?, &a.out, &a.watch),
+        SimCommand::Swim(a) => (
+            single_scenario(Kind::Swim, a.freq, a.offset, a.duration, &a.run, &a.out)?,
+            &a.out,
+            &a.watch,
+        ),
+        SimCommand::Turn(a) => (
+            single_scenario(Kind::Turn, a.freq, a.offset, a.duration, &a.run, &a.out)?,
+            &a.out,
+            &a.watch,
+        ),
         SimCommand::Obstacle(a) => (obstacle_scenario(a)?, &a.out, &a.watch),
         SimCommand::Formation(a) => (formation_scenario(a)?, &a.out, &a.watch),
         SimCommand::Run(a) => (file_scenario(a)?, &a.out, &a.watch),

@@ -9,7 +9,6 @@
 //! skipped; no input makes a source panic.
 
 use std::collections::{BTreeMap, VecDeque};
-use std::f64::consts::{PI, TAU};
 use std::io::ErrorKind;
 use std::net::{SocketAddr, UdpSocket};
 use std::path::Path;
@@ -250,12 +249,9 @@ impl PoseFeedConfig {
     }
 }
 
-/// Wraps an angle into (-pi, pi].
-pub fn wrap_angle(a: f64) -> f64 {
-    let w = a - TAU * ((a + PI) / TAU).floor();
-    // w in [-pi, pi); map -pi to pi.
-    if w <= -PI { w + TAU } else { w }
-}
+/// Wraps an angle into (-pi, pi] (shoal-math's one angle wrap, the same as
+/// [`crate::steer::wrap_pi`]).
+pub use shoal_math::wrap_pi as wrap_angle;
 
 fn number(obj: &Map<String, Value>, key: &str, path: &str) -> Result<Option<f64>, PoseReject> {
     match obj.get(key) {
@@ -1117,6 +1113,7 @@ fn check_frame(mut f: Frame, cfg: &PoseFeedConfig) -> Result<Frame, PoseReject> 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::{PI, TAU};
 
     #[test]
     fn wrap_angle_lands_in_minus_pi_to_pi() {

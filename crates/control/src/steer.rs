@@ -12,7 +12,6 @@
 //!   period (positions arithmetically, headings as a circular mean).
 
 use std::collections::VecDeque;
-use std::f64::consts::{PI, TAU};
 
 use crate::types::Pose;
 
@@ -28,10 +27,10 @@ pub const LOST_AFTER_US: u64 = 1_000_000;
 /// Largest window of a [`PoseAverager`], frames (40 s at 25 Hz).
 pub const MAX_WINDOW: usize = 1000;
 
-/// An angle wrapped to [-pi, pi) (NaN stays NaN).
-pub fn wrap_pi(a: f64) -> f64 {
-    (a + PI).rem_euclid(TAU) - PI
-}
+/// An angle wrapped to (-pi, pi] (NaN stays NaN): shoal-math's one angle
+/// wrap (exact remainder, at most one rounding; the identity inside the
+/// range), shared with the simulator and the pose sources.
+pub use shoal_math::wrap_pi;
 
 /// `max_offset` made safe for `clamp`: NaN and negative values give 0.
 fn safe_max(max_offset: f64) -> f64 {
@@ -67,8 +66,7 @@ pub fn heading_offset(heading: f64, want: f64, gain: f64, max_offset: f64) -> f6
 /// inputs give 0 (straight).
 pub fn steer_to(pose: &Pose, target: [f64; 2], gain: f64, max_offset: f64) -> f64 {
     let want = bearing(pose, target);
-    let mut err = want - pose.heading;
-    err = (err + PI).rem_euclid(TAU) - PI;
+    let err = wrap_pi(want - pose.heading);
     clamp_offset(-gain * err, max_offset)
 }
 
@@ -181,6 +179,7 @@ impl PoseAverager {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::{PI, TAU};
 
     fn pose(x: f64, y: f64, heading: f64) -> Pose {
         Pose { x, y, heading }
@@ -205,22 +204,25 @@ mod tests {
         assert!((x - 0.1).abs() < 1e-9, "{x}");
     }
 
+    /// The heading error of a target within (-pi, pi] of the heading is
+    /// used as it is (the wrap adds no rounding), and a turn beyond pi is
+    /// taken the short way round.
     #[test]
-    fn same_bits_as_the_simulator_formula() {
-        // The simulator's former formula, inline.
-        let sim = |x: f64, y: f64, h: f64, t: [f64; 2], g: f64, m: f64| {
-            let want = (t[1] - y).atan2(t[0] - x);
-            let mut err = want - h;
-            err = (err + PI).rem_euclid(TAU) - PI;
-            (-g * err).clamp(-m, m)
-        };
+    fn steering_error_is_the_exact_heading_difference() {
         for k in 0..200 {
             let a = k as f64 * 0.37;
-            let (x, y, h) = (a.sin(), (1.3 * a).cos(), 3.0 * (0.7 * a).sin());
-            let t = [(0.3 * a).cos() * 2.0, (0.11 * a).sin()];
-            let got = steer_to(&pose(x, y, h), t, 1.5, 0.8);
-            assert_eq!(got.to_bits(), sim(x, y, h, t, 1.5, 0.8).to_bits());
+            let (x, y, h) = (a.sin(), (1.3 * a).cos(), 0.9 * (0.7 * a).sin());
+            let t = [x + (0.3 * a).cos() * 2.0, y + (0.11 * a).sin()];
+            let err = bearing(&pose(x, y, h), t) - h;
+            if err.abs() >= PI {
+                continue;
+            }
+            let got = steer_to(&pose(x, y, h), t, 1.5, 10.0);
+            assert_eq!(got.to_bits(), (-1.5 * err).to_bits());
         }
+        // Heading 3, target at bearing -3: the short way is +0.28 rad.
+        let e = wrap_pi(-3.0 - 3.0);
+        assert!((e - (TAU - 6.0)).abs() < 1e-15, "{e}");
     }
 
     #[test]
@@ -237,7 +239,8 @@ mod tests {
         assert_eq!(clamp_offset(0.5, f64::NAN), 0.0);
         assert_eq!(clamp_offset(0.5, -1.0), 0.0);
         assert_eq!(clamp_offset(0.5, f64::INFINITY), 0.5);
-        assert_eq!(wrap_pi(PI), -PI);
+        assert_eq!(wrap_pi(PI), PI);
+        assert_eq!(wrap_pi(-PI), PI);
         assert!((wrap_pi(3.0 * PI + 0.1) - (-PI + 0.1)).abs() < 1e-12);
     }
 

@@ -184,10 +184,12 @@ fn fast_sin_cos_accuracy() {
         check(x);
         check(x + 1e-9);
     }
-    assert!(worst < 3e-16, "max abs error {worst:e}");
+    // shoal_math::sincos's documented bound up to |x| = 1.5e6.
+    assert!(worst <= 4e-16, "max abs error {worst:e}");
     let (s, c) = sin_cos_f64(f64::NAN);
     assert!(s.is_nan() && c.is_nan());
-    assert_eq!(sin_cos_f64(2e6).1, 2e6f64.cos());
+    // Beyond the polynomial path: libm's cos, within an ulp of std's.
+    assert!((sin_cos_f64(2e6).1 - 2e6f64.cos()).abs() <= 1.2e-16);
     let (s32, c32) = shoal_cpg::Real::sin_cos_fast(1.3f32);
     assert!(
         (s32 - 1.3f32.sin()).abs() <= f32::EPSILON && (c32 - 1.3f32.cos()).abs() <= f32::EPSILON

@@ -36,8 +36,11 @@ fn golden_cases() -> Vec<(f64, f64, f64, Vec<f64>)> {
     v
 }
 
-/// Bits printed by the f64-only law (onboard.rs before the generic
-/// `LawFloat`, commit c40e4d1) for `golden_cases`: phase_velocity,
+/// Bits of the f64 law for `golden_cases`, first printed by the f64-only
+/// law (onboard.rs before the generic `LawFloat`, commit c40e4d1) and
+/// reprinted on 2026-12-24 when shoal-math's one `f64` sine/cosine (plain
+/// multiplies and adds) replaced the crate's fused multiply-add kernel: 4
+/// of the 168 values moved, each by at most 2 ulp. Fields: phase_velocity,
 /// coupling, velocity_from_sums(omega, gamma, [0.3 gamma - 0.1, omega / 11],
 /// gamma / 4, -omega / 2), then `step(dt = 0.01, rate = omega)`'s k1 and
 /// theta, and `step(dt = 0.003, rate = 0)`'s k1 and theta.
@@ -250,12 +253,12 @@ const GOLDEN: [(u64, u64, u64, u64, u64, u64, u64); 24] = [
         0x40546b505b5bd754,
     ),
     (
-        0x401f5a3d2141f08f,
-        0x4003aa82ed34d344,
+        0x401f5a3d2141f08e,
+        0x4003aa82ed34d342,
         0x401194daa1c1180a,
-        0x401f5a3d2141f08f,
+        0x401f5a3d2141f08e,
         0xc0b0ee54c66b61c8,
-        0x401f5a3d2141f08f,
+        0x401f5a3d2141f08e,
         0xc0b0ee62cbdd32ed,
     ),
 ];

@@ -14,6 +14,47 @@ use crate::world::{ObstacleParams, TankParams};
 /// it are rejected before they start.
 pub const MAX_DURATION: f64 = 36_000.0;
 
+/// A scenario file's defaults: seed 1, physics step 1 ms, 20 s, a log row
+/// every 40 ms.
+pub const DEFAULT_SEED: u64 = 1;
+/// See [`DEFAULT_SEED`].
+pub const DEFAULT_DT: f64 = 1e-3;
+/// See [`DEFAULT_SEED`].
+pub const DEFAULT_DURATION: f64 = 20.0;
+/// See [`DEFAULT_SEED`].
+pub const DEFAULT_LOG_PERIOD: f64 = 0.04;
+/// The physics step of the obstacle scenarios (`shoal sim obstacle`,
+/// `shoal.sim.obstacle`, `shoal sim serve`), s: the 2 ms at which Table
+/// 6.1's friction was fitted (docs/sim-calibration.md).
+pub const OBSTACLE_DT: f64 = 2e-3;
+
+/// The constant command of a single-fish run (`Scenario::single`): CPG
+/// frequency nu (Hz), offset X (rad, eq. 3.8) and duration (s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SingleRun {
+    /// Frequency nu, Hz.
+    pub freq: f64,
+    /// Offset X, rad (> 0 turns right).
+    pub offset: f64,
+    /// Duration, s.
+    pub duration: f64,
+}
+
+/// `shoal sim swim`'s and `shoal.sim.swim`'s defaults: straight ahead at
+/// 2.5 Hz (the fastest gait of Table 3.1's sweep) for a scenario's 20 s.
+pub const SWIM_DEFAULTS: SingleRun = SingleRun {
+    freq: 2.5,
+    offset: 0.0,
+    duration: DEFAULT_DURATION,
+};
+/// `shoal sim turn`'s and `shoal.sim.turn`'s defaults: the turn of Fig. 3.7
+/// (1 Hz, X = 1 rad) for 30 s, several full circles.
+pub const TURN_DEFAULTS: SingleRun = SingleRun {
+    freq: 1.0,
+    offset: 1.0,
+    duration: 30.0,
+};
+
 /// The experiment a scenario runs (section 3.3, chapter 4, chapter 6).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -167,16 +208,16 @@ fn is_default_board(b: &BoardParams) -> bool {
 }
 
 fn default_seed() -> u64 {
-    1
+    DEFAULT_SEED
 }
 fn default_dt() -> f64 {
-    1e-3
+    DEFAULT_DT
 }
 fn default_duration() -> f64 {
-    20.0
+    DEFAULT_DURATION
 }
 fn default_log_period() -> f64 {
-    0.04
+    DEFAULT_LOG_PERIOD
 }
 
 impl Scenario {

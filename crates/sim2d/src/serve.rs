@@ -72,7 +72,7 @@ use crate::params::FishParams;
 use crate::world::{ObstacleParams, Pose2, TankParams, World};
 
 /// Default physics step, s (the obstacle scenarios' 2 ms, docs/sim2d.md).
-pub const DEFAULT_DT: f64 = 2e-3;
+pub const DEFAULT_DT: f64 = crate::scenario::OBSTACLE_DT;
 /// Longest the server runs behind the wall clock before it gives up the
 /// excess, s.
 pub const MAX_LAG_S: f64 = 0.25;

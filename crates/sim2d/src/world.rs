@@ -211,16 +211,7 @@ fn vr(v: V2) -> Vector {
     Vector::new(v[0] as Real, v[1] as Real)
 }
 
-fn wrap(a: f64) -> f64 {
-    let t = std::f64::consts::TAU;
-    let mut r = a % t;
-    if r > std::f64::consts::PI {
-        r -= t;
-    } else if r <= -std::f64::consts::PI {
-        r += t;
-    }
-    r
-}
+use shoal_math::wrap_pi as wrap;
 
 impl World {
     /// An empty world (no walls) stepped at `dt` seconds.

@@ -22,7 +22,7 @@ or a sequence of names and ``(u, p, q)`` triples.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -84,6 +84,14 @@ def _uint(name: str, v: Any, lo: int = 0, hi: int = 2**64 - 1) -> int:
     return int(v)
 
 
+def _opt_uint(name: str, v: Optional[Any], lo: int = 0, hi: int = 2**64 - 1) -> Optional[int]:
+    return None if v is None else _uint(name, v, lo, hi)
+
+
+def _m(m: Optional[Any]) -> Optional[int]:
+    return _opt_uint("m", m, 1, 2**32 - 1)
+
+
 def _prob(name: str, v: Any) -> float:
     x = float(v)
     if not 0.0 <= x <= 1.0:  # also rejects NaN
@@ -92,9 +100,11 @@ def _prob(name: str, v: Any) -> float:
 
 
 def snowdrift(
-    b: float = 1.5, c: float = 1.0, k: float = 0.5
+    b: Optional[float] = None, c: Optional[float] = None, k: Optional[float] = None
 ) -> Tuple[FloatArray, List[Tuple[float, float]], List[float]]:
-    """The snowdrift game (5.1): ``(M, [NE1, NE2, NE3], [S_NE1,2, S_NE3, S_CC])``."""
+    """The snowdrift game (5.1): ``(M, [NE1, NE2, NE3], [S_NE1,2, S_NE3, S_CC])``.
+    Settings left at None keep the native defaults: b = 1.5, c = 1 (the
+    thesis's stage game, shoal-games' ``StageGame::thesis()``), k = 0.5."""
     return _shoal.games_snowdrift(b, c, k)
 
 
@@ -109,20 +119,26 @@ def welfare(b: float, c: float, k: float, w1: float, w2: float) -> float:
 
 def stage_matrix(
     strategies: Strategies = THESIS_STRATEGIES,
-    b: float = 1.5,
-    c: float = 1.0,
-    m: int = 5,
-    k: float = 0.5,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    k: Optional[float] = None,
 ) -> FloatArray:
-    """The stage payoff matrix A(k) of eq. (5.7) (exact expectation)."""
-    return _shoal.games_stage_matrix(_spec(strategies), b, c, _uint("m", m, 1, 2**32 - 1), k)[0]
+    """The stage payoff matrix A(k) of eq. (5.7) (exact expectation).
+    Settings left at None keep the native defaults: b = 1.5, c = 1, m = 5
+    (``StageGame::thesis()``), k = 0.5."""
+    return _shoal.games_stage_matrix(_spec(strategies), b, c, _m(m), k)[0]
 
 
 def mutual_cooperation(
-    strategies: Strategies = THESIS_STRATEGIES, b: float = 1.5, c: float = 1.0, m: int = 5
+    strategies: Strategies = THESIS_STRATEGIES,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
 ) -> FloatArray:
-    """Expected mutual-cooperation rounds N_cc[i, j] per pairing (eq. 5.17)."""
-    return _shoal.games_stage_matrix(_spec(strategies), b, c, _uint("m", m, 1, 2**32 - 1), 1.0)[1]
+    """Expected mutual-cooperation rounds N_cc[i, j] per pairing (eq. 5.17);
+    b, c, m as :func:`stage_matrix` (N_cc does not depend on k)."""
+    return _shoal.games_stage_matrix(_spec(strategies), b, c, _m(m))[1]
 
 
 @dataclass(frozen=True)
@@ -168,13 +184,15 @@ def rest_points(matrix: Any) -> List[RestPoint]:
 
 def equilibria(
     strategies: Strategies = THESIS_STRATEGIES,
-    b: float = 1.5,
-    c: float = 1.0,
-    m: int = 5,
-    k: float = 0.45,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    k: Optional[float] = None,
 ) -> List[RestPoint]:
-    """Rest points of the stage game's replicator dynamics (``shoal games equilibria``)."""
-    return rest_points(stage_matrix(strategies, b, c, m, k))
+    """Rest points of the stage game's replicator dynamics (``shoal games
+    equilibria``); b, c, m as :func:`stage_matrix`, k = 0.45 (the native
+    ``GAMES_EQUILIBRIA_K``, as ``shoal games equilibria``) unless given."""
+    return rest_points(stage_matrix(strategies, b, c, m, _shoal.GAMES_EQUILIBRIA_K if k is None else k))
 
 
 @dataclass(frozen=True)
@@ -211,29 +229,40 @@ def correlated_equilibrium(a: Any, b: Optional[Any] = None, objective: str = "ma
     return _shoal.games_correlated(am, bm, objective)
 
 
-def is_correlated_equilibrium(a: Any, b: Optional[Any], p: Any, tol: float = 1e-9) -> bool:
-    """Whether the joint distribution ``p`` lies in the CE polytope of ``(a, b)``."""
+def is_correlated_equilibrium(
+    a: Any, b: Optional[Any], p: Any, tol: Optional[float] = None
+) -> bool:
+    """Whether the joint distribution ``p`` lies in the CE polytope of ``(a, b)``
+    (tolerance ``tol``, the native default 1e-9 when None)."""
     am = _mat(a)
     bm = np.ascontiguousarray(am.T) if b is None else _mat(b)
-    if not 0.0 <= float(tol) < float("inf"):
+    if tol is not None and not 0.0 <= float(tol) < float("inf"):
         raise ParameterError(f"tol = {tol} must be finite and >= 0")
     return _shoal.games_is_correlated(am, bm, _mat(p, "joint distribution"), tol)
 
 
 def replicator(
-    matrix: Any, x0: Sequence[float], t_end: float, dt: float = 0.01, every: int = 1
+    matrix: Any,
+    x0: Sequence[float],
+    t_end: float,
+    dt: Optional[float] = None,
+    every: Optional[int] = None,
 ) -> Tuple[FloatArray, FloatArray]:
-    """A trajectory ``(t, x)`` of (5.8) (RK4, stays on the simplex)."""
+    """A trajectory ``(t, x)`` of (5.8) (RK4, stays on the simplex); ``dt``
+    and ``every`` default natively to 0.01 and 1 (every step)."""
     try:
         x = [float(v) for v in x0]
     except (TypeError, ValueError) as e:
         raise ParameterError(f"x0 must be a sequence of numbers: {e}") from None
-    return _shoal.games_replicator(_mat(matrix), x, t_end, dt, _uint("every", every, 1))
+    return _shoal.games_replicator(_mat(matrix), x, t_end, dt, _opt_uint("every", every, 1))
 
 
-def flow_grid(matrix: Any, resolution: int = 30) -> Tuple[FloatArray, FloatArray, FloatArray]:
-    """The flow pattern of Fig. 5.2: grid points, field and speed."""
-    return _shoal.games_flow_grid(_mat(matrix), _uint("resolution", resolution, 1, 2000))
+def flow_grid(
+    matrix: Any, resolution: Optional[int] = None
+) -> Tuple[FloatArray, FloatArray, FloatArray]:
+    """The flow pattern of Fig. 5.2: grid points, field and speed (resolution
+    30, the native default, when None)."""
+    return _shoal.games_flow_grid(_mat(matrix), _opt_uint("resolution", resolution, 1, 2000))
 
 
 def ternary(x: Any) -> Tuple[FloatArray, FloatArray]:
@@ -247,22 +276,54 @@ def ternary(x: Any) -> Tuple[FloatArray, FloatArray]:
     return arr[:, 1] + 0.5 * arr[:, 2], (np.sqrt(3.0) / 2.0) * arr[:, 2]
 
 
+class Table51Row(TypedDict):
+    """One k interval of :func:`table_5_1`."""
+
+    k_lo: float
+    k_hi: float
+    at_bifurcation: bool
+    k: float
+    rest_points: List[RestPoint]
+
+
+class Table51(TypedDict):
+    """What :func:`table_5_1` returns."""
+
+    bifurcations: List[float]
+    bifurcations_raw: List[float]
+    rows: List[Table51Row]
+
+
 def table_5_1(
     strategies: Strategies = THESIS_STRATEGIES,
-    b: float = 1.5,
-    c: float = 1.0,
-    m: int = 5,
-    k_min: float = 0.01,
-    k_max: float = 2.5,
-    grid: int = 200,
-) -> Dict[str, Any]:
-    """Table 5.1 by a k sweep: ``bifurcations`` and ``rows`` (with :class:`RestPoint` lists)."""
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    k_min: Optional[float] = None,
+    k_max: Optional[float] = None,
+    grid: Optional[int] = None,
+) -> Table51:
+    """Table 5.1 by a k sweep: ``bifurcations`` and ``rows`` (with :class:`RestPoint` lists).
+    Settings left at None keep the native defaults: b, c, m as
+    :func:`stage_matrix`, k from 0.01 to 2.5 on 200 points."""
     d = _shoal.games_table(
-        _spec(strategies), b, c, _uint("m", m, 1, 2**32 - 1), k_min, k_max, _uint("grid", grid)
+        _spec(strategies), b, c, _m(m), k_min, k_max, _opt_uint("grid", grid)
     )
-    out: Dict[str, Any] = dict(d)
-    out["rows"] = [{**r, "rest_points": [_rest(x) for x in r["rest_points"]]} for r in d["rows"]]
-    return out
+    rows: List[Table51Row] = [
+        {
+            "k_lo": r["k_lo"],
+            "k_hi": r["k_hi"],
+            "at_bifurcation": r["at_bifurcation"],
+            "k": r["k"],
+            "rest_points": [_rest(x) for x in r["rest_points"]],
+        }
+        for r in d["rows"]
+    ]
+    return {
+        "bifurcations": d["bifurcations"],
+        "bifurcations_raw": d["bifurcations_raw"],
+        "rows": rows,
+    }
 
 
 def thesis_etas() -> FloatArray:
@@ -288,21 +349,27 @@ class FermiResult:
 
 def fermi_sweep(
     etas: Optional[Sequence[float]] = None,
-    runs: int = 10_000,
-    seed: int = 1,
+    runs: Optional[int] = None,
+    seed: Optional[int] = None,
     strategies: Strategies = THESIS_STRATEGIES,
-    b: float = 1.5,
-    c: float = 1.0,
-    m: int = 5,
-    population: int = 12,
-    beta: float = 2.0,
-    k0: float = 0.5,
-    k_min: float = 0.1,
-    k_max: float = 1.5,
-    max_games: int = 10_000_000,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    population: Optional[int] = None,
+    beta: Optional[float] = None,
+    k0: Optional[float] = None,
+    k_min: Optional[float] = None,
+    k_max: Optional[float] = None,
+    max_games: Optional[int] = None,
     fixed_games: Optional[int] = None,
 ) -> FermiResult:
-    """The Fermi process of section 5.3 swept over eta (parallel, seeded per run)."""
+    """The Fermi process of section 5.3 swept over eta (parallel, seeded per run).
+
+    Settings left at None keep the native defaults: 10 000 runs per eta,
+    seed 1, b, c, m as :func:`stage_matrix`, and shoal-games'
+    ``FermiParams::thesis``: population 12, beta 2, k0 0.5, k in [0.1, 1.5],
+    runs until absorption capped at 10^7 games (``fixed_games``: exactly
+    that many)."""
     try:
         e = [float(v) for v in (thesis_etas() if etas is None else etas)]
     except (TypeError, ValueError) as err:
@@ -311,24 +378,26 @@ def fermi_sweep(
         raise ParameterError("etas is empty")
     d = _shoal.games_fermi_sweep(
         _spec(strategies),
-        b,
-        c,
-        _uint("m", m, 1, 2**32 - 1),
         e,
-        _uint("runs", runs, 1),
-        _uint("seed", seed),
-        _uint("population", population, 2),
-        beta,
-        k0,
-        k_min,
-        k_max,
-        _uint("max_games", max_games),
-        None if fixed_games is None else _uint("fixed_games", fixed_games),
+        b=b,
+        c=c,
+        m=_m(m),
+        runs=_opt_uint("runs", runs, 1),
+        seed=_opt_uint("seed", seed),
+        population=_opt_uint("population", population, 2),
+        beta=beta,
+        k0=k0,
+        k_min=k_min,
+        k_max=k_max,
+        max_games=_opt_uint("max_games", max_games),
+        fixed_games=_opt_uint("fixed_games", fixed_games),
     )
     return FermiResult(**d)
 
 
 __all__ = [
+    "Table51",
+    "Table51Row",
     "ALLC",
     "STFT",
     "TFT",

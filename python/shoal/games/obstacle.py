@@ -18,7 +18,7 @@ so :func:`evolve` with ``run=r`` reproduces run ``r`` of :func:`run` (and of
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, TypedDict, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -169,6 +169,88 @@ def run(
     )
 
 
+_F64 = npt.NDArray[np.float64]
+
+#: What :func:`sweep` returns: the native sweep's record
+#: (``_shoal.obstacle_sweep``) with every per-point array reshaped to
+#: ``(len(ns), len(lambdas), len(threshold_fracs))``, plus the axes.
+SweepResult = TypedDict(
+    "SweepResult",
+    {
+        "n": npt.NDArray[np.uint64],
+        "lambda": _F64,
+        "threshold": _F64,
+        "threshold_frac": _F64,
+        "n_c": _F64,
+        "n_c_ci95": _F64,
+        "n_b": _F64,
+        "n_b_ci95": _F64,
+        "n_c_frac": _F64,
+        "n_c_frac_ci95": _F64,
+        "n_b_frac": _F64,
+        "n_b_frac_ci95": _F64,
+        "mean_s": _F64,
+        "mean_s_ci95": _F64,
+        "success_rate": _F64,
+        "success_rate_ci95": _F64,
+        "tasks": int,
+        "runs": int,
+        "seed": int,
+        "beta": float,
+        "total_tasks": int,
+        "wall_seconds": float,
+        "threads": int,
+        "ns": npt.NDArray[np.int64],
+        "lambdas": _F64,
+        "threshold_fracs": _F64,
+    },
+)
+
+
+class ThesisValues(TypedDict):
+    """The thesis's measured values of one Table 6.3 point."""
+
+    n_c: float
+    n_b: float
+    success_rate: float
+
+
+class _Quantities(TypedDict):
+    n_c: float
+    n_b: float
+    n_c_frac: float
+    n_b_frac: float
+    mean_s: float
+    success_rate: float
+
+
+#: One entry of :func:`experimental_setting`: the model's run record
+#: (:func:`run`) with the obstacle and the thesis's measured values.
+ExperimentalPoint = TypedDict(
+    "ExperimentalPoint",
+    {
+        "n_c": float,
+        "n_b": float,
+        "n_c_frac": float,
+        "n_b_frac": float,
+        "mean_s": float,
+        "success_rate": float,
+        "ci95": _Quantities,
+        "n": int,
+        "lambda": float,
+        "threshold": float,
+        "threshold_frac": float,
+        "beta": float,
+        "tasks": int,
+        "runs": int,
+        "seed": int,
+        "wall_seconds": float,
+        "obstacle": int,
+        "thesis": ThesisValues,
+    },
+)
+
+
 def sweep(
     ns: Sequence[int] = SWEEP_N,
     lambdas: Sequence[float] = SWEEP_LAMBDAS,
@@ -179,7 +261,7 @@ def sweep(
     seed: int = 0,
     beta: float = BETA,
     threads: Optional[int] = None,
-) -> Dict[str, Any]:
+) -> SweepResult:
     """The statistical sweep of section 6.4.2 over N x lambda x T/N.
 
     Every quantity (``n_c``, ``n_b``, ``n_c_frac``, ``n_b_frac``,
@@ -199,13 +281,11 @@ def sweep(
         threads=threads,
     )
     shape = (len(ns), len(lambdas), len(threshold_fracs))
-    out: Dict[str, Any] = {}
-    for k, v in raw.items():
-        out[k] = v.reshape(shape) if isinstance(v, np.ndarray) else v
+    out = {k: v.reshape(shape) if isinstance(v, np.ndarray) else v for k, v in raw.items()}
     out["ns"] = np.asarray(ns)
     out["lambdas"] = np.asarray(lambdas, dtype=np.float64)
     out["threshold_fracs"] = np.asarray(threshold_fracs, dtype=np.float64)
-    return out
+    return cast(SweepResult, out)
 
 
 def fixed_tasks() -> List[FixedTaskCase]:
@@ -243,15 +323,16 @@ def fit_table(
     return [fit(n, r, beta, label) for label, n, r in rows]
 
 
-def experimental_setting(runs: int = 1000, seed: int = 0, beta: float = BETA) -> List[Dict[str, Any]]:
+def experimental_setting(runs: int = 1000, seed: int = 0, beta: float = BETA) -> List[ExperimentalPoint]:
     """The model's counterpart of Table 6.3: N = 2..5, lambda = 0.9, 100
     tasks, T from the fit of Table 6.1; each entry holds the model's means
     (over ``runs``) and the thesis's measured values."""
     ts = [f["T"] for f in fit_table(beta=beta)]
-    out: List[Dict[str, Any]] = []
+    out: List[ExperimentalPoint] = []
     for point, (n, ob, nc, nb, sr) in enumerate(TABLE_6_3):
         r = run(n, 0.9, ts[ob - 1], tasks=EXPERIMENT_TASKS, runs=runs, seed=seed + point, beta=beta)
-        out.append({**r, "obstacle": ob, "thesis": {"n_c": nc, "n_b": nb, "success_rate": sr}})
+        thesis: ThesisValues = {"n_c": nc, "n_b": nb, "success_rate": sr}
+        out.append(cast(ExperimentalPoint, {**r, "obstacle": ob, "thesis": thesis}))
     return out
 
 

@@ -15,8 +15,8 @@ use crate::onboard::velocity_from_sums;
 /// A pass over one chunk of nodes. `run` is always inlined, so that under
 /// `std` it is compiled inside pulp's AVX2 / AVX-512 dispatch targets and
 /// auto-vectorized for them. Rust never contracts `a * b + c` into an FMA
-/// on its own and the explicit fused multiply-adds of [`crate::math`] are
-/// correctly rounded, so every instruction set gives the same bits.
+/// on its own and [`crate::math`]'s kernels use plain multiplies and adds,
+/// so every instruction set gives the same bits.
 pub(super) trait Kernel {
     fn run(self);
 }
