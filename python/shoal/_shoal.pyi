@@ -440,6 +440,7 @@ def games_fermi_sweep(
 
 # ---- games6: obstacle-removal game (thesis ch. 6) ----
 OBSTACLE_BETA: float
+OBSTACLE_MAX_FISH: int
 OBSTACLE_SWEEP_N: List[int]
 OBSTACLE_SWEEP_LAMBDAS: List[float]
 OBSTACLE_SWEEP_THRESHOLD_FRACS: List[float]

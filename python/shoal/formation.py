@@ -13,6 +13,7 @@ array positions (phases, adjacency rows) are 0-based.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, Dict, Iterable, List, Optional, Sequence, Tuple, Union
 
@@ -108,11 +109,16 @@ def laplacian_spectrum(target: Target) -> np.ndarray:
 def slowest_rate(target: Target, gamma: float = 1.0) -> float:
     """gamma * the smallest non-zero real part of the eigenvalues of L: the
     asymptotic convergence rate of the linearization (Theorem 4.2.4)."""
+    if not math.isfinite(gamma):
+        raise ParameterError(f"gamma = {gamma} is not finite")
     ev = laplacian_spectrum(target)
     nz = ev[np.abs(ev) > 1e-9]
     if nz.size == 0:
         raise ParameterError("every eigenvalue of L is zero")
-    return float(gamma * nz.real.min())
+    rate = float(gamma * nz.real.min())
+    if not math.isfinite(rate):
+        raise ParameterError(f"gamma = {gamma} gives a rate that is not finite")
+    return rate
 
 
 @dataclass

@@ -10,6 +10,7 @@ trajectories, camera observations, obstacle tasks and events as numpy arrays.
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple, TypedDict
@@ -189,7 +190,9 @@ class Measurement(TypedDict):
     """What :func:`measure` returns."""
 
     speed_cm_s: float
-    radius_cm: float
+    #: None when the path has no finite turning radius (a fish swimming
+    #: straight, or one that does not move): the circle fit has none.
+    radius_cm: Optional[float]
     yaw_rate_rad_s: float
     joint_amplitudes: np.ndarray
 
@@ -199,9 +202,11 @@ def measure(freq: float, offset: Optional[float] = None, duration: Optional[floa
     """Speed (cm/s), turning radius (cm), yaw rate and joint amplitudes of
     one fish under a constant command (section 3.3.3). The fish's controller
     (shoal-fish) is commanded on board, without the radio. Settings left at
-    None keep the native defaults: offset 0, 12 s, settle 6 s, dt 1 ms."""
+    None keep the native defaults: offset 0, 12 s, settle 6 s, dt 1 ms.
+    ``radius_cm`` is None where the path has no finite radius (straight)."""
     speed, radius, yaw, amps = _shoal.sim_measure(
         freq, offset, duration=duration, settle=settle, dt=dt
     )
-    return {"speed_cm_s": speed * 100.0, "radius_cm": radius * 100.0,
+    radius_cm = radius * 100.0 if math.isfinite(radius) else None
+    return {"speed_cm_s": speed * 100.0, "radius_cm": radius_cm,
             "yaw_rate_rad_s": yaw, "joint_amplitudes": np.asarray(amps)}

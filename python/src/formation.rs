@@ -14,13 +14,13 @@ use shoal_formation::analysis::{self, MonteCarloOptions};
 use shoal_formation::channel::{self, Channel, Receiver};
 use shoal_formation::cpg::{CoupledCpgParams, simulate_coupled_cpgs};
 use shoal_formation::dynamics::{
-    DopriOptions, Integrator, Parallelism, PhaseModel, SimOptions, simulate,
+    DopriOptions, Integrator, Parallelism, PhaseModel, SimOptions, simulate_cancellable,
 };
 use shoal_formation::formation::{Formation, NeighbourRule, Position};
 use shoal_formation::graph::Graph;
 use shoal_formation::{FormationError, limits, rng, spectrum};
 
-use crate::errors;
+use crate::{errors, interrupt};
 
 /// Converts a core error into `shoal.errors.ParameterError` (a `ValueError`).
 fn err(e: FormationError) -> PyErr {
@@ -369,7 +369,9 @@ fn formation_simulate<'py>(
             Parallelism::Serial
         },
     };
-    let traj = py.detach(|| simulate(&model, &th0, &o)).map_err(err)?;
+    let traj = interrupt::run(py, |cancel| simulate_cancellable(&model, &th0, &o, cancel))?
+        .map_err(err)?
+        .ok_or_else(interrupt::cancelled)?;
     let (rows, n) = (traj.len(), traj.n);
     Ok((
         PyArray1::from_vec(py, traj.times),
@@ -515,9 +517,11 @@ fn formation_monte_carlo<'py>(
         tol: tol.unwrap_or(MONTE_CARLO_TOL),
         parallel: true,
     };
-    let r = py
-        .detach(|| analysis::monte_carlo(&model, &o))
-        .map_err(err)?;
+    let r = interrupt::run(py, |cancel| {
+        analysis::monte_carlo_cancellable(&model, &o, cancel)
+    })?
+    .map_err(err)?
+    .ok_or_else(interrupt::cancelled)?;
     let d = PyDict::new(py);
     d.set_item("converged", r.converged)?;
     d.set_item("fraction", r.fraction)?;

@@ -3,9 +3,6 @@
 //! replicator dynamics with rest-point classification, Table 5.1 and the
 //! Fermi sweep of Fig. 5.3 (GIL released, interruptible with Ctrl-C).
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
-
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -367,27 +364,11 @@ fn games_fermi_sweep<'py>(
         },
         ..t
     };
-    let cancel = AtomicBool::new(false);
-    let mut signal: Option<PyErr> = None;
-    let result: Result<Vec<FermiPoint>, GamesError> = py.detach(|| {
-        std::thread::scope(|s| {
-            let handle =
-                s.spawn(|| fermi::fermi_sweep(&g, &base, &etas, runs, seed, None, Some(&cancel)));
-            while !handle.is_finished() {
-                std::thread::sleep(Duration::from_millis(20));
-                if signal.is_none()
-                    && let Err(e) = Python::attach(|py| py.check_signals())
-                {
-                    signal = Some(e);
-                    cancel.store(true, Ordering::Relaxed);
-                }
-            }
-            handle.join().unwrap_or(Err(GamesError::Cancelled))
-        })
-    });
-    if let Some(e) = signal {
-        return Err(e);
-    }
+    // Waits on a channel (crate::interrupt), so a short sweep returns as
+    // soon as it is done; Ctrl-C is polled every 20 ms meanwhile.
+    let result: Result<Vec<FermiPoint>, GamesError> = crate::interrupt::run(py, |cancel| {
+        fermi::fermi_sweep(&g, &base, &etas, runs, seed, None, Some(cancel))
+    })?;
     let pts = result.map_err(err)?;
     let d = PyDict::new(py);
     let col = |f: &dyn Fn(&FermiPoint) -> f64| -> Vec<f64> { pts.iter().map(f).collect() };

@@ -2,13 +2,11 @@
 //! evolutions with full records, runs and sweeps (GIL released,
 //! interruptible with Ctrl-C), and the threshold fit of section 6.3.2.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Duration;
-
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use shoal_games::GamesError;
+use shoal_games::limits;
 use shoal_games::obstacle::evolution::{Evolution, ThresholdSchedule, Trace};
 use shoal_games::obstacle::experiments::{self, Case, TABLE_6_3, TABLE_6_3_OBSTACLE_3};
 use shoal_games::obstacle::fit::TABLE_6_2;
@@ -51,7 +49,8 @@ fn evolution(
 }
 
 /// Runs a sweep with the GIL released; Ctrl-C cancels the remaining units
-/// and raises KeyboardInterrupt.
+/// and raises KeyboardInterrupt. Sizes, work and threads are checked
+/// (shoal_games::limits) before the worker starts.
 fn sweep_interruptible(
     py: Python<'_>,
     points: &[Evolution],
@@ -59,41 +58,22 @@ fn sweep_interruptible(
     seed: u64,
     threads: Option<usize>,
 ) -> PyResult<SweepResult> {
-    let cancel = AtomicBool::new(false);
-    let mut signal: Option<PyErr> = None;
-    let result = py.detach(|| {
-        std::thread::scope(|s| {
-            let handle = s.spawn(|| {
-                montecarlo::run_sweep(
-                    points,
-                    runs,
-                    seed,
-                    Control {
-                        progress: None,
-                        cancel: Some(&cancel),
-                        threads,
-                    },
-                )
-            });
-            while !handle.is_finished() {
-                std::thread::sleep(Duration::from_millis(20));
-                if signal.is_none()
-                    && let Err(e) = Python::attach(|py| py.check_signals())
-                {
-                    signal = Some(e);
-                    cancel.store(true, Ordering::Relaxed);
-                }
-            }
-            handle.join()
-        })
-    });
-    if let Some(e) = signal {
-        return Err(e);
-    }
-    match result {
-        Ok(r) => r.map_err(err),
-        Err(_) => Err(errors::parameter("the sweep worker panicked")),
-    }
+    montecarlo::check_sweep(points, runs, threads).map_err(err)?;
+    // Waits on a channel (crate::interrupt), so a short sweep returns as
+    // soon as it is done; Ctrl-C is polled every 20 ms meanwhile.
+    crate::interrupt::run(py, |cancel| {
+        montecarlo::run_sweep(
+            points,
+            runs,
+            seed,
+            Control {
+                progress: None,
+                cancel: Some(cancel),
+                threads,
+            },
+        )
+    })?
+    .map_err(err)
 }
 
 /// f(n_C, T) of eq. (6.2).
@@ -151,10 +131,16 @@ fn obstacle_evolve<'py>(
     initial: Option<Vec<f64>>,
     literal: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
+    // N and tasks are checked (limits::MAX_FISH, MAX_TASKS) before the
+    // initial personalities are allocated, tasks x N (MAX_TRACE_VALUES)
+    // before the record is.
+    task::check_group_size(n).map_err(err)?;
+    limits::check_fish(n).map_err(err)?;
+    limits::check("tasks", tasks, limits::MAX_TASKS).map_err(err)?;
     let ev = evolution(n, lam, schedule, tasks, beta, initial)?;
+    let mut tr = Trace::try_with_capacity(ev.n(), ev.tasks()).map_err(err)?;
     let tr = py.detach(|| {
         let mut rng = unit_rng(seed, 0, run);
-        let mut tr = Trace::with_capacity(ev.n(), ev.tasks() as usize);
         if literal {
             ev.run_literal(&mut rng, &mut tr);
         } else {
@@ -388,6 +374,7 @@ fn obstacle_changed_tasks(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
 /// Registers the chapter-6 names.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("OBSTACLE_BETA", task::THESIS_BETA)?;
+    m.add("OBSTACLE_MAX_FISH", shoal_games::limits::MAX_FISH)?;
     m.add("OBSTACLE_SWEEP_N", experiments::SWEEP_N.to_vec())?;
     m.add("OBSTACLE_SWEEP_LAMBDAS", experiments::sweep_lambdas())?;
     m.add(

@@ -23,11 +23,13 @@ use shoal_fish::{FishConfig, FishController, SpeedTable, Status};
 use shoal_link::host::Host;
 use shoal_link::json::{packet_from_json, packet_to_json};
 use shoal_link::mcap_log::McapLogger;
+use shoal_link::radio::CancelHook;
 use shoal_link::session::{Event, SessionConfig};
 use shoal_link::transport::SerialTransport;
 use shoal_link::{BudgetConfig, Decoder, DecoderStats, Error, MAX_WIRE, Mode, Packet, SPECS};
 
 use crate::errors::{self, Kind};
+use crate::interrupt;
 
 /// Converts a link error into the `shoal.errors` hierarchy: frame errors are
 /// `DecodeError`, I/O and time-outs `LinkError`, the rest `ParameterError`.
@@ -286,19 +288,19 @@ fn link_simulate(
     let control_hz = 1e6 / f64::from(c.robot.control_period_us);
     set_rates(&mut c.robot, control_hz, feedback_hz, phase_hz)
         .map_err(|e| errors::parameter(e.to_string()))?;
-    let r = py
-        .detach(|| -> Result<_, SimulateError> {
-            match &mcap_path {
-                Some(p) => {
-                    let mut l = McapLogger::create(p)?;
-                    let r = simulate_link(&c, Some(&mut l))?;
-                    l.finish()?;
-                    Ok(r)
-                }
-                None => simulate_link::<std::io::Cursor<Vec<u8>>>(&c, None),
+    let r = interrupt::run(py, move |cancel| -> Result<_, SimulateError> {
+        c.radio.cancel = CancelHook::new(cancel.clone());
+        match &mcap_path {
+            Some(p) => {
+                let mut l = McapLogger::create(p)?;
+                let r = simulate_link(&c, Some(&mut l))?;
+                l.finish()?;
+                Ok(r)
             }
-        })
-        .map_err(sim_err)?;
+            None => simulate_link::<std::io::Cursor<Vec<u8>>>(&c, None),
+        }
+    })?
+    .map_err(sim_err)?;
     to_py(
         py,
         &json!({

@@ -6,14 +6,31 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use std::sync::atomic::{AtomicBool, Ordering};
+
 use crate::errors::{self, Kind};
+use crate::interrupt;
+use shoal_sim2d::run::{Flow, Monitor, RunOutput};
 use shoal_sim2d::scenario::ObstacleScenario;
-use shoal_sim2d::{FishParams, FormationScenario, Kind as SimKind, Quiet, Scenario, SimError};
+use shoal_sim2d::{FishParams, FormationScenario, Kind as SimKind, Scenario, SimError};
 
 fn to_py(e: SimError) -> PyErr {
     match e {
         SimError::Scenario { .. } => errors::error(Kind::Parse, e.to_string()),
         _ => errors::parameter(e.to_string()),
+    }
+}
+
+/// A run's monitor: stops it once `.0` is set (Ctrl-C).
+struct Cancel<'a>(&'a AtomicBool);
+
+impl Monitor for Cancel<'_> {
+    fn tick(&mut self, _: &RunOutput, _: f64) -> Flow {
+        if self.0.load(Ordering::Relaxed) {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
     }
 }
 
@@ -35,9 +52,13 @@ fn sim_run<'py>(
     if png.is_some() {
         s.output.png = png;
     }
-    let out = py
-        .detach(|| -> Result<_, SimError> {
-            let out = shoal_sim2d::run(&s, &mut Quiet)?;
+    let out = interrupt::run(py, |cancel| -> Result<_, SimError> {
+        let out = shoal_sim2d::run(&s, &mut Cancel(cancel))?;
+        if cancel.load(Ordering::Relaxed) {
+            // Interrupted: the caller raises, nothing is written.
+            return Ok(out);
+        }
+        {
             if let Some(p) = &s.output.mcap {
                 shoal_sim2d::log::write_mcap_file(&out, p)?;
             }
@@ -45,9 +66,10 @@ fn sim_run<'py>(
                 let b = shoal_sim2d::render::render_png(&out, 300.0)?;
                 std::fs::write(p, b).map_err(|e| SimError::io(p, e))?;
             }
-            Ok(out)
-        })
-        .map_err(to_py)?;
+        }
+        Ok(out)
+    })?
+    .map_err(to_py)?;
     let d = PyDict::new(py);
     let summary =
         pythonize::pythonize(py, &out.summary).map_err(|e| errors::parameter(e.to_string()))?;

@@ -302,6 +302,13 @@ pub fn run_control(a: ControlArgs) -> CliResult {
     if let Some(p) = &a.png {
         check_writable("--png", p)?;
     }
+    // Reserved before the loop (a read-only directory fails now), renamed
+    // over the target when the picture is written.
+    let png_out = a
+        .png
+        .as_deref()
+        .map(|p| super::outfile::OutFile::reserve(Path::new(p)))
+        .transpose()?;
     let live: Option<LiveAddr> = a
         .live
         .as_deref()
@@ -365,9 +372,8 @@ pub fn run_control(a: ControlArgs) -> CliResult {
         let _ = l.discard();
     }
     // The picture is written whatever ended the run.
-    if let (Some(p), Some(t)) = (&a.png, &trails) {
-        let bytes = t.render_png(200.0)?;
-        std::fs::write(p, bytes).map_err(|e| CliError::io(p.clone(), e))?;
+    if let (Some(out), Some(t)) = (png_out, &trails) {
+        out.commit(&t.render_png(200.0)?)?;
     }
     let report = report.map_err(|e| match e {
         e @ shoal_control::rt::ControlIoError::Config { .. } => CliError::Usage(e.to_string()),

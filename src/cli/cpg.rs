@@ -13,6 +13,7 @@ use shoal_cpg::{
     Gains, IjspeertParams, LinearMethod, ModelSpec, RkMethod, SpeedTable, TransitionLayer,
 };
 
+use super::outfile::OutFile;
 use super::{CliError, CliResult};
 
 /// Stepper of the linear CPG (shoal-cpg's [`LinearMethod`]).
@@ -35,7 +36,8 @@ impl From<MethodArg> for LinearMethod {
 
 const AFTER_HELP: &str = "\
 The CPG starts from the zero state; output: CSV `t,theta1,...,thetaN` with t = k dt, k = 0..=floor(duration/dt).
-Lists are comma-separated and may hold negative numbers (`--biases=-0.7,-1.6` or `--biases -0.7,-1.6`).
+Lists are comma-separated and may hold negative numbers (`--biases=-0.7,-1.6` or `--biases -0.7,-1.6`);
+each list option is given at most once (a repeated --amplitudes, --biases or --offsets is an error).
 For 3 joints, missing --amplitudes/--biases come from the speed table at --freq (0.5-3.0 Hz) and
 missing --offsets from --direction X (X_1 = X_2 = X, X_3 = 0; default 0).
 Schedule file: [[command]] entries with t (first at 0), freq, and optional amplitudes, biases,
@@ -108,13 +110,13 @@ pub struct CommandArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub freq: Option<f64>,
     /// Desired amplitudes R_1,...,R_N in rad (N >= 2 joints).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
     pub amplitudes: Option<Vec<f64>>,
     /// Phase biases varphi_12,...,varphi_1N in rad (desired phi_j - phi_1).
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
     pub biases: Option<Vec<f64>>,
     /// Desired offsets X_1,...,X_N in rad.
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, action = clap::ArgAction::Set)]
     pub offsets: Option<Vec<f64>>,
     /// Direction command X in rad (3 joints; > 0 turns right), instead of --offsets.
     #[arg(long, allow_hyphen_values = true, conflicts_with = "offsets")]
@@ -306,6 +308,12 @@ fn simulate_and_write(model: &Model, args: &RunArgs) -> CliResult {
             "--speed-table is not read: --amplitudes and --biases are given and there is no --direction or --schedule".into(),
         ));
     }
+    // The output is reserved before the work: a bad path fails at once and
+    // a failed run leaves no file.
+    let out = match &args.output {
+        Some(path) => Some(OutFile::reserve(path)?),
+        None => None,
+    };
     let layer = layer_of(args)?;
     let schedule = match &args.schedule {
         Some(path) => {
@@ -318,14 +326,12 @@ fn simulate_and_write(model: &Model, args: &RunArgs) -> CliResult {
         None => Schedule::constant(single_command(&args.command, &layer)?).map_err(usage)?,
     };
     let sim = dynamic::simulate(model, &schedule, args.duration, args.dt).map_err(usage)?;
-    match &args.output {
-        Some(path) => {
-            let file = std::fs::File::create(path)
-                .map_err(|e| CliError::io(path.display().to_string(), e))?;
-            let mut w = std::io::BufWriter::new(file);
-            dynamic::write_csv(&sim, &mut w)
-                .and_then(|_| w.flush())
-                .map_err(|e| CliError::io(path.display().to_string(), e))
+    match out {
+        Some(out) => {
+            let mut bytes = Vec::new();
+            dynamic::write_csv(&sim, &mut bytes)
+                .map_err(|e| CliError::io(out.path().display().to_string(), e))?;
+            out.commit(&bytes)
         }
         None => {
             let stdout = std::io::stdout();

@@ -21,6 +21,7 @@ use shoal_formation::formation::Formation;
 use shoal_formation::graph::Graph;
 use shoal_formation::{FormationError, rng, spectrum};
 
+use super::outfile;
 use super::{CliError, CliResult};
 
 /// Arguments of `shoal formation`: the mode is the subcommand.
@@ -86,7 +87,7 @@ pub struct DynamicsArgs {
     /// Seed of the random initial phases in [0, 2 pi).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Tolerance of the sync time on max |dtheta mod 2 pi - pi|.
+    /// Tolerance of the sync time on max |dtheta mod 2 pi - pi|, in (0, pi].
     #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
     pub tol: f64,
     /// Worker threads (1: serial; results are identical for every count).
@@ -147,6 +148,19 @@ fn usage_of(e: FormationError) -> CliError {
     CliError::Usage(e.to_string())
 }
 
+/// `--tol`: the sync tolerance on max |dtheta mod 2 pi - pi|, which lies in
+/// [0, pi]: finite and in (0, pi] (0 or less is never reached, more than pi
+/// is reached at t = 0).
+fn check_tol(tol: f64) -> CliResult {
+    if tol.is_finite() && tol > 0.0 && tol <= std::f64::consts::PI {
+        Ok(())
+    } else {
+        Err(usage(format!(
+            "--tol {tol} is outside (0, pi] (a tolerance on max |dtheta mod 2 pi - pi|)"
+        )))
+    }
+}
+
 fn usage(msg: impl Into<String>) -> CliError {
     CliError::Usage(msg.into())
 }
@@ -202,7 +216,17 @@ fn fmt_f(x: f64) -> String {
 
 fn load_graph(a: &GraphArgs) -> CliResult<Graph> {
     match (&a.diamond, &a.graph) {
-        (Some(cols), None) => Ok(Formation::diamond(cols).map_err(usage_of)?.graph()),
+        (Some(cols), None) => match Formation::diamond(cols) {
+            Ok(f) => Ok(f.graph()),
+            // The library's hint names its API; the command line's way to
+            // another shape is a graph file.
+            Err(FormationError::OffLattice(_)) if cols.windows(2).any(|w| w[0] % 2 == w[1] % 2) => {
+                Err(usage(
+                    "--diamond: consecutive columns must differ in length by an odd number (e.g. 2,3,4,3,2); for another shape give its neighbour graph with --graph FILE",
+                ))
+            }
+            Err(e) => Err(usage_of(e)),
+        },
         (None, Some(path)) => {
             let text = std::fs::read_to_string(path)
                 .map_err(|e| CliError::io(path.display().to_string(), e))?;
@@ -212,6 +236,10 @@ fn load_graph(a: &GraphArgs) -> CliResult<Graph> {
         _ => Err(usage("give --diamond L1,L2,... or --graph FILE")),
     }
 }
+
+/// Most worker threads of `--threads`: each is an OS thread, and more than
+/// this only waits for cores.
+const MAX_THREADS: usize = 1024;
 
 /// Runs `f` on `threads` worker threads (1: the calling thread, serial).
 fn with_threads<T>(
@@ -223,6 +251,9 @@ where
 {
     match threads {
         0 => Err(usage("--threads must be at least 1")),
+        n if n > MAX_THREADS => Err(usage(format!(
+            "--threads {n} is above {MAX_THREADS} (one OS thread each)"
+        ))),
         1 => f(Parallelism::Serial),
         n => rayon::ThreadPoolBuilder::new()
             .num_threads(n)
@@ -277,6 +308,7 @@ fn run_spectrum(a: &InfoArgs) -> CliResult {
 }
 
 fn run_monte_carlo(a: &MonteCarloArgs) -> CliResult {
+    check_tol(a.dynamics.tol)?;
     let graph = load_graph(&a.formation)?;
     let d = &a.dynamics;
     let model = PhaseModel::new(graph, 0.0, d.gamma).map_err(usage_of)?;
@@ -313,6 +345,11 @@ fn run_monte_carlo(a: &MonteCarloArgs) -> CliResult {
 }
 
 fn run_simulate(a: &SimulateArgs) -> CliResult {
+    check_tol(a.dynamics.tol)?;
+    // Both CSV files are reserved before the work: a bad path fails at once
+    // and a failed run leaves neither.
+    let [phases_out, diffs_out] =
+        outfile::reserve_all([a.csv_phases.as_deref(), a.csv_diffs.as_deref()])?;
     let graph = load_graph(&a.formation)?;
     let d = &a.dynamics;
     let model = PhaseModel::new(graph.clone(), a.omega, d.gamma).map_err(usage_of)?;
@@ -336,7 +373,8 @@ fn run_simulate(a: &SimulateArgs) -> CliResult {
         simulate(&model, &th0, &o).map_err(usage_of)
     })?;
     let sum = analysis::summarize(&graph, &traj, d.tol).map_err(usage_of)?;
-    if let Some(path) = &a.csv_phases {
+    let mut phases_csv = None;
+    if phases_out.is_some() {
         let mut s = String::from("t");
         for i in 0..graph.len() {
             let _ = write!(s, ",theta_{}", i + 1);
@@ -349,9 +387,10 @@ fn run_simulate(a: &SimulateArgs) -> CliResult {
             }
             s.push('\n');
         }
-        std::fs::write(path, s).map_err(|e| CliError::io(path.display().to_string(), e))?;
+        phases_csv = Some(s);
     }
-    if let Some(path) = &a.csv_diffs {
+    let mut diffs_csv = None;
+    if diffs_out.is_some() {
         let edges = analysis::pair_differences(&graph, &th0).map_err(usage_of)?;
         let mut s = String::from("t");
         for e in &edges {
@@ -365,7 +404,13 @@ fn run_simulate(a: &SimulateArgs) -> CliResult {
             }
             s.push('\n');
         }
-        std::fs::write(path, s).map_err(|e| CliError::io(path.display().to_string(), e))?;
+        diffs_csv = Some(s);
+    }
+    if let (Some(f), Some(s)) = (phases_out, phases_csv) {
+        f.commit(s.as_bytes())?;
+    }
+    if let (Some(f), Some(s)) = (diffs_out, diffs_csv) {
+        f.commit(s.as_bytes())?;
     }
     let roots = graph.root_set();
     // The spectrum is informative only; a graph too large for it still runs.

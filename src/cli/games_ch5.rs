@@ -10,9 +10,11 @@ use serde_json::{Value, json};
 use shoal_games::GamesError;
 use shoal_games::bimatrix::Matrix;
 use shoal_games::fermi::{self, FermiParams, RunLength};
+use shoal_games::limits;
 use shoal_games::reactive::{Reactive, StageGame, parse_strategies};
 use shoal_games::replicator::{self, Replicator, RestSet};
 
+use super::outfile::OutFile;
 use super::{CliError, CliResult};
 
 /// A game or setting rejected by shoal-games: a command-line value (exit
@@ -21,20 +23,33 @@ fn bad_value(e: GamesError) -> CliError {
     CliError::Usage(e.to_string())
 }
 
+/// A comma-separated list of numbers: every entry must be a number (an
+/// empty entry, as in `1.5,,2` or `0.5,`, is an error, not skipped).
 fn parse_f64_list(option: &str, text: &str) -> CliResult<Vec<f64>> {
     text.split(',')
         .map(str::trim)
-        .filter(|s| !s.is_empty())
         .map(|s| {
+            if s.is_empty() {
+                return Err(CliError::Usage(format!(
+                    "{option}: `{text}` has an empty entry (values are separated by single commas)"
+                )));
+            }
             s.parse::<f64>()
                 .map_err(|_| CliError::Usage(format!("{option}: `{s}` is not a number")))
         })
         .collect()
 }
 
-fn emit(output: &Option<PathBuf>, text: &str) -> CliResult {
+/// Reserves the output file (if any) before the work (issue 15: a bad
+/// path fails before anything is computed).
+fn reserve(output: &Option<PathBuf>) -> CliResult<Option<OutFile>> {
+    output.as_deref().map(OutFile::reserve).transpose()
+}
+
+/// Writes `text` to the reserved output (atomically) or to stdout.
+fn emit(output: Option<OutFile>, text: &str) -> CliResult {
     match output {
-        Some(p) => std::fs::write(p, text).map_err(|e| CliError::io(p.display().to_string(), e)),
+        Some(f) => f.commit(text.as_bytes()),
         None => {
             let mut out = std::io::stdout().lock();
             out.write_all(text.as_bytes())
@@ -114,7 +129,7 @@ pub fn run_stage_matrix(a: StageMatrixArgs) -> CliResult {
             s.push_str(&format!("ncc:{},{}\n", labels[i], cells.join(",")));
         }
     }
-    emit(&None, &s)
+    emit(None, &s)
 }
 
 /// The game of `equilibria` and `replicator`: the stage game at a k, or a
@@ -256,7 +271,7 @@ pub fn run_equilibria(a: EquilibriaArgs) -> CliResult {
             s.push_str(&rest_text(r, &labels));
             s.push('\n');
         }
-        emit(&None, &s)?;
+        emit(None, &s)?;
     }
     Ok(())
 }
@@ -317,7 +332,7 @@ pub fn run_table(a: TableArgs) -> CliResult {
             s.push('\n');
         }
     }
-    emit(&None, &s)
+    emit(None, &s)
 }
 
 /// Arguments of `shoal games replicator`: the game is the subcommand.
@@ -386,7 +401,13 @@ pub fn run_replicator(a: ReplicatorArgs) -> CliResult {
         ReplicatorCommand::Matrix(g) => (g.game.matrix()?, &g.trajectory),
     };
     let x0 = parse_f64_list("--x0", &a.x0)?;
+    if a.every == 0 {
+        return Err(CliError::Usage(
+            "--every = 0: must be at least 1 (record every n-th step)".into(),
+        ));
+    }
     let rep = Replicator::new(mat).map_err(bad_value)?;
+    let out = reserve(&a.output)?;
     let tr = rep
         .integrate(&x0, a.t_end, a.dt, a.every)
         .map_err(bad_value)?;
@@ -395,7 +416,7 @@ pub fn run_replicator(a: ReplicatorArgs) -> CliResult {
         let cells: Vec<String> = x.iter().map(|v| format!("{v}")).collect();
         s.push_str(&format!("{t},{}\n", cells.join(",")));
     }
-    emit(&a.output, &s)
+    emit(out, &s)
 }
 
 /// Arguments of `shoal games fermi` (Fig. 5.3).
@@ -429,10 +450,10 @@ pub struct FermiArgs {
     /// Upper bound k_max of eq. (5.16).
     #[arg(long, default_value_t = 1.5, allow_negative_numbers = true)]
     pub k_max: f64,
-    /// Cap on stage games per run (runs end at absorption).
+    /// Cap on stage games per run, 1 to 10^9 (runs end at absorption).
     #[arg(long, default_value_t = 10_000_000)]
     pub max_games: u64,
-    /// Run exactly this many stage games instead of until absorption.
+    /// Run exactly this many stage games (1 to 10^9) instead of until absorption.
     #[arg(long, conflicts_with = "max_games")]
     pub fixed_games: Option<u64>,
     /// Print JSON instead of CSV.
@@ -444,7 +465,7 @@ pub struct FermiArgs {
     /// No progress bar and no throughput line on stderr.
     #[arg(long)]
     pub quiet: bool,
-    /// Worker threads (default: all cores; results are identical for every count).
+    /// Worker threads, 1 to 1024 (default: all cores; results are identical for every count).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Add the wall-clock time (`seconds`) and the thread count (`threads`) to the JSON.
@@ -456,7 +477,11 @@ pub struct FermiArgs {
 fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> CliResult<T> {
     match threads {
         None => Ok(f()),
-        Some(0) => Err(CliError::Usage("--threads must be at least 1".into())),
+        Some(0) => Err(CliError::Usage("--threads = 0: must be at least 1".into())),
+        Some(n) if n > limits::MAX_THREADS => Err(CliError::Usage(format!(
+            "--threads = {n} is above the limit of {} (shoal_games::limits::MAX_THREADS)",
+            limits::MAX_THREADS
+        ))),
         Some(n) => Ok(rayon::ThreadPoolBuilder::new()
             .num_threads(n)
             .build()
@@ -490,6 +515,29 @@ pub fn run_fermi(a: FermiArgs) -> CliResult {
             },
         },
     };
+    // Every parameter, size and the work checked before any work (and
+    // the output reserved).
+    limits::check_threads(a.threads).map_err(bad_value)?;
+    base.validate().map_err(bad_value)?;
+    for &eta in &etas {
+        FermiParams {
+            eta,
+            ..base.clone()
+        }
+        .validate()
+        .map_err(bad_value)?;
+    }
+    limits::check_positive("runs", a.runs).map_err(bad_value)?;
+    limits::check("runs", a.runs, limits::MAX_FERMI_RUNS).map_err(bad_value)?;
+    if let Some(games) = a.fixed_games {
+        limits::check(
+            "total stage games (etas x runs x fixed_games)",
+            limits::product(limits::product(etas.len() as u64, a.runs), games),
+            limits::MAX_TOTAL_GAMES,
+        )
+        .map_err(bad_value)?;
+    }
+    let out = reserve(&a.output)?;
     let total = etas.len() as u64 * a.runs;
     let pb = if a.quiet {
         indicatif::ProgressBar::hidden()
@@ -539,7 +587,7 @@ pub fn run_fermi(a: FermiArgs) -> CliResult {
             v["seconds"] = json!(secs);
             v["threads"] = json!(threads);
         }
-        return emit(&a.output, &format!("{}\n", super::json_line(&v)?));
+        return emit(out, &format!("{}\n", super::json_line(&v)?));
     }
     let mut s = format!(
         "eta,{},epsilon_k,frac_k_max,mean_k,mean_games,absorbed\n",
@@ -562,7 +610,7 @@ pub fn run_fermi(a: FermiArgs) -> CliResult {
             p.absorbed
         ));
     }
-    emit(&a.output, &s)?;
+    emit(out, &s)?;
     if !a.quiet {
         eprintln!(
             "{} runs, {games} stage games in {secs:.2} s ({:.1} M stage games/s)",

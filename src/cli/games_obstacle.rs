@@ -1,17 +1,19 @@
 //! `shoal games obstacle | sweep thesis|experiments | fit`: the obstacle-removal game of thesis
 //! chapter 6 (shoal-games `obstacle` module).
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Duration;
 
 use serde_json::{Value, json};
 use shoal_games::GamesError;
+use shoal_games::limits;
 use shoal_games::obstacle::evolution::{Evolution, RoleCounts, ThresholdSchedule};
 use shoal_games::obstacle::experiments::{self, TABLE_6_3, TABLE_6_3_OBSTACLE_3};
 use shoal_games::obstacle::fit::{self, FitResult};
 use shoal_games::obstacle::montecarlo::{self, Control, PointResult, SweepResult, unit_rng};
 
+use super::outfile::{OutFile, reserve_all};
 use super::{CliError, CliResult};
 
 /// A game or setting rejected by shoal-games: a command-line value (exit
@@ -20,19 +22,33 @@ fn bad_value(e: GamesError) -> CliError {
     CliError::Usage(e.to_string())
 }
 
-fn write_file(path: &PathBuf, text: &str) -> CliResult {
-    std::fs::write(path, text).map_err(|e| CliError::io(path.display().to_string(), e))
+/// Writes a reserved output (if any) atomically.
+fn commit(out: Option<OutFile>, text: &str) -> CliResult {
+    match out {
+        Some(f) => f.commit(text.as_bytes()),
+        None => Ok(()),
+    }
 }
 
+/// A comma-separated list: every entry must be a value (an empty entry,
+/// as in `2,,3` or `0.5,`, is an error, not skipped).
 fn parse_list<T: std::str::FromStr>(option: &str, text: &str) -> CliResult<Vec<T>> {
     text.split(',')
         .map(str::trim)
-        .filter(|s| !s.is_empty())
         .map(|s| {
+            if s.is_empty() {
+                return Err(CliError::Usage(format!(
+                    "{option}: `{text}` has an empty entry (values are separated by single commas)"
+                )));
+            }
             s.parse::<T>()
                 .map_err(|_| CliError::Usage(format!("{option}: `{s}` is not a valid value")))
         })
         .collect()
+}
+
+fn path_of(p: &Option<PathBuf>) -> Option<&Path> {
+    p.as_deref()
 }
 
 /// The threshold of `shoal games obstacle`: one of three forms.
@@ -70,10 +86,10 @@ pub struct ObstacleArgs {
     /// Steepness beta of eq. (6.2).
     #[arg(long, default_value_t = 10.0, allow_negative_numbers = true)]
     pub beta: f64,
-    /// Tasks per evolution.
+    /// Tasks per evolution (at most 10^9; tasks x runs at most 10^12).
     #[arg(long, default_value_t = 10_000)]
     pub tasks: u64,
-    /// Independent runs (the means and intervals are over runs).
+    /// Independent runs, at most 2^24 (the means and intervals are over runs).
     #[arg(long, default_value_t = 1)]
     pub runs: u64,
     /// Master seed.
@@ -92,7 +108,7 @@ pub struct ObstacleArgs {
     /// Print the result as JSON.
     #[arg(long)]
     pub json: bool,
-    /// Worker threads (default: all cores; results are identical for every count).
+    /// Worker threads, 1 to 1024 (default: all cores; results are identical for every count).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Add the wall-clock time (`wall_seconds`) to the output.
@@ -118,6 +134,9 @@ fn preset_evolution(name: &str) -> CliResult<Evolution> {
 fn build_evolution(a: &ObstacleArgs) -> CliResult<Evolution> {
     let base = a.preset.as_deref().map(preset_evolution).transpose()?;
     let n = a.fish.or(base.as_ref().map(Evolution::n)).unwrap_or(10);
+    // Before anything of size N is allocated (the initial personalities).
+    shoal_games::obstacle::task::check_group_size(n).map_err(bad_value)?;
+    limits::check_fish(n).map_err(bad_value)?;
     let lambda = a
         .lambda
         .or(base.as_ref().map(Evolution::lambda))
@@ -201,6 +220,12 @@ fn point_json(p: &PointResult) -> Value {
 /// `shoal games obstacle`.
 pub fn run_obstacle(a: ObstacleArgs) -> CliResult {
     let ev = build_evolution(&a)?;
+    // Every size, the work and the outputs are checked before any work.
+    montecarlo::check_sweep(std::slice::from_ref(&ev), a.runs, a.threads).map_err(bad_value)?;
+    if a.csv.is_some() {
+        ev.check_trace().map_err(bad_value)?;
+    }
+    let [csv_out, roles_out] = reserve_all([path_of(&a.csv), path_of(&a.roles_csv)])?;
     let result = montecarlo::run_sweep(
         std::slice::from_ref(&ev),
         a.runs,
@@ -214,19 +239,21 @@ pub fn run_obstacle(a: ObstacleArgs) -> CliResult {
     let p = &result.points[0];
     // Run 0 again (the same stream as unit (0, 0)): full records only when
     // asked for, role counts (O(N) memory) always.
-    if let Some(path) = &a.csv {
-        let trace = ev.trace(&mut unit_rng(a.seed, 0, 0));
-        write_file(path, &records_csv(&ev, a.seed, &trace))?;
+    if let Some(out) = csv_out {
+        let trace = ev
+            .try_trace(&mut unit_rng(a.seed, 0, 0))
+            .map_err(bad_value)?;
+        out.commit(records_csv(&ev, a.seed, &trace).as_bytes())?;
     }
     let mut counts = RoleCounts::new(ev.n());
     ev.run(&mut unit_rng(a.seed, 0, 0), &mut counts);
     let roles = counts.percentages();
-    if let Some(path) = &a.roles_csv {
+    if let Some(file) = roles_out {
         let mut out = String::from("fish,initiator_pct,follower_pct,free_rider_pct\n");
         for (i, r) in roles.iter().enumerate() {
             out.push_str(&format!("{},{},{},{}\n", i + 1, r[0], r[1], r[2]));
         }
-        write_file(path, &out)?;
+        file.commit(out.as_bytes())?;
     }
     if a.json {
         let mut v = point_json(p);
@@ -252,7 +279,12 @@ pub fn run_obstacle(a: ObstacleArgs) -> CliResult {
             "success_rate",
         ] {
             if let Some(e) = p.estimate(q) {
-                println!("  {q:<13} {:.6} +- {:.6}", e.mean, e.half_width);
+                if e.half_width.is_finite() {
+                    println!("  {q:<13} {:.6} +- {:.6}", e.mean, e.half_width);
+                } else {
+                    // One run: no confidence interval.
+                    println!("  {q:<13} {:.6} +- n/a (one run)", e.mean);
+                }
             }
         }
         if a.timings {
@@ -296,7 +328,7 @@ pub struct SweepRunArgs {
     /// Master seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Worker threads (default: all cores; results are identical for every count).
+    /// Worker threads, 1 to 1024 (default: all cores; results are identical for every count).
     #[arg(long)]
     pub threads: Option<usize>,
     /// Write the records as CSV to this file.
@@ -421,6 +453,9 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
             .map_err(bad_value)?;
         (points, a.runs.unwrap_or(1000), Some(cases))
     };
+    // Sizes, work and outputs checked before any work.
+    montecarlo::check_sweep(&points, runs, a.threads).map_err(bad_value)?;
+    let [csv_out, json_out] = reserve_all([path_of(&a.csv), path_of(&a.output)])?;
     let result = sweep_with_progress(&points, runs, a.seed, a.threads, !a.quiet)?;
     let mut v = serde_json::to_value(&result)?;
     if let (false, Some(m)) = (a.timings, v.as_object_mut()) {
@@ -441,7 +476,7 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
             }
         }
     }
-    if let Some(path) = &a.csv {
+    if let Some(out) = csv_out {
         let mut csv = result.to_csv();
         if !a.timings {
             // The comment line without wall_seconds= and threads= (the
@@ -453,12 +488,10 @@ pub fn run_sweep(a: SweepArgs) -> CliResult {
             };
             csv.replace_range(..first, &line);
         }
-        write_file(path, &csv)?;
+        out.commit(csv.as_bytes())?;
     }
     let text = super::json_pretty(&v)?;
-    if let Some(path) = &a.output {
-        write_file(path, &text)?;
-    }
+    commit(json_out, &text)?;
     if a.json {
         println!("{text}");
     } else {
@@ -527,6 +560,18 @@ fn fit_json(f: &FitResult) -> Value {
 
 /// `shoal games fit`.
 pub fn run_fit(a: FitArgs) -> CliResult {
+    if !(a.beta.is_finite() && a.beta > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--beta = {}: the fit needs a finite beta > 0 (T is not identifiable at beta = 0)",
+            a.beta
+        )));
+    }
+    if !(a.rmse_max.is_finite() && a.rmse_max > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--rmse-max = {}: must be a finite number > 0",
+            a.rmse_max
+        )));
+    }
     let (tables, source) = match &a.table {
         Some(path) => {
             let text = std::fs::read_to_string(path)

@@ -519,8 +519,37 @@ fn decode(a: DecodeArgs) -> CliResult {
             (Err(e), false) => println!("dropped: {e}"),
         }
     }
+    // Bytes after the last delimiter are an incomplete frame: reported, not
+    // silently lost.
+    let incomplete = d.pending() > 0 || d.pending_too_long();
+    if incomplete {
+        let n = if d.pending_too_long() {
+            format!("more than {}", d.pending())
+        } else {
+            d.pending().to_string()
+        };
+        let unit = if d.pending() == 1 && !d.pending_too_long() {
+            "byte"
+        } else {
+            "bytes"
+        };
+        let msg = format!("incomplete frame: {n} trailing {unit} without a 0x00 delimiter");
+        if a.json {
+            println!(
+                "{}",
+                json!({"error": msg, "incomplete_frame": true, "trailing_bytes": d.pending()})
+            );
+        } else {
+            println!("dropped: {msg}");
+        }
+    }
     let s = d.stats();
-    eprintln!("{} frames, {} dropped", s.frames, s.errors());
+    eprintln!(
+        "{} frames, {} dropped{}",
+        s.frames,
+        s.errors(),
+        if incomplete { ", 1 incomplete" } else { "" }
+    );
     Ok(())
 }
 
@@ -704,10 +733,20 @@ fn simulate(a: SimulateArgs) -> CliResult {
     c.host_silent_after_s = a.host_silent_after;
     let r = match &a.log {
         Some(p) => {
+            // Validate before the log exists: the radio's settings (--loss,
+            // --ber, --baud) are checked here; what simulate_link checks
+            // itself (--fish, --duration) fails before it logs, and a failed
+            // run removes the log, so no run that fails leaves a file.
+            shoal_link::radio::SimRadio::new(a.fish.max(1) + 1, c.radio.clone())
+                .map_err(|e| sim_error(SimulateError::Link(e)))?;
             let mut l = McapLogger::create(p).map_err(|e| CliError::Core(format!("{p}: {e}")))?;
-            let r = simulate_link(&c, Some(&mut l)).map_err(sim_error)?;
-            l.finish().map_err(core)?;
-            r
+            let r = simulate_link(&c, Some(&mut l))
+                .map_err(sim_error)
+                .and_then(|r| l.finish().map_err(core).map(|_| r));
+            if r.is_err() {
+                let _ = std::fs::remove_file(p);
+            }
+            r?
         }
         None => simulate_link::<std::io::Cursor<Vec<u8>>>(&c, None).map_err(sim_error)?,
     };

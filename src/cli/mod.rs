@@ -9,6 +9,7 @@ pub mod games;
 pub mod games_ch5;
 pub mod games_obstacle;
 pub mod link;
+pub mod outfile;
 pub mod robot;
 pub mod robot_log;
 pub mod sim;

@@ -2,6 +2,7 @@
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -15,6 +16,7 @@ use shoal_sim2d::scenario::{
 use shoal_sim2d::serve::{RadioLayout, ServeConfig, ServeSummary, Server};
 use shoal_sim2d::{Flow, FormationScenario, Kind, Monitor, RunOutput, Scenario};
 
+use super::outfile::{self, OutFile};
 use super::{CliError, CliResult};
 
 /// How the served fish share the radio (`--radio`).
@@ -496,7 +498,12 @@ pub struct Watch {
 /// PNG render.
 pub fn execute(s: &Scenario, watch: &Watch) -> CliResult<RunOutput> {
     let stop = stop_on_signals()?;
-    // The log file first: a path that cannot be written fails before the run.
+    // The PNG is reserved first, then the log is created: a path that cannot
+    // be written fails before the run and leaves no file.
+    let png_out = match &s.output.png {
+        Some(p) => Some(OutFile::reserve(Path::new(p))?),
+        None => None,
+    };
     let file = match &s.output.mcap {
         Some(p) => Some(BufWriter::new(
             File::create(p).map_err(|e| CliError::io(p.clone(), e))?,
@@ -567,9 +574,14 @@ pub fn execute(s: &Scenario, watch: &Watch) -> CliResult<RunOutput> {
     {
         w.flush().map_err(|e| CliError::io(p.clone(), e))?;
     }
-    if let Some(p) = &s.output.png {
-        let png = shoal_sim2d::render::render_png(&out, 300.0)?;
-        std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
+    if let Some(f) = png_out {
+        let png = shoal_sim2d::render::render_png(&out, 300.0)
+            .map_err(CliError::from)
+            .and_then(|png| f.commit(&png));
+        if let Err(e) = png {
+            remove_log();
+            return Err(e);
+        }
     }
     Ok(out)
 }
@@ -763,9 +775,12 @@ fn serve(a: &ServeArgs) -> CliResult {
     cfg.record = a.mcap.is_some() || a.png.is_some() || live.is_some();
     // The output files are created now, so that a path that cannot be
     // written is an error before the tank starts.
-    if let Some(p) = &a.png {
-        std::fs::File::create(p).map_err(|e| CliError::io(p.clone(), e))?;
-    }
+    // Every output is checked before the tank starts: the files written at
+    // the end (PNG) and the ready file are reserved, then the log created.
+    let [png_out, ready_out] = outfile::reserve_all([
+        a.png.as_deref().map(Path::new),
+        a.ready.as_deref().map(Path::new),
+    ])?;
     let log_file = match &a.mcap {
         Some(p) => Some(BufWriter::new(
             File::create(p).map_err(|e| CliError::io(p.clone(), e))?,
@@ -773,7 +788,7 @@ fn serve(a: &ServeArgs) -> CliResult {
         None => None,
     };
     let remove_outputs = || {
-        for p in [&a.mcap, &a.png].into_iter().flatten() {
+        if let Some(p) = &a.mcap {
             let _ = std::fs::remove_file(p);
         }
     };
@@ -824,12 +839,9 @@ fn serve(a: &ServeArgs) -> CliResult {
         "dt": server.config().dt,
         "pid": std::process::id(),
     });
-    if let Some(path) = &a.ready {
+    if let Some(f) = ready_out {
         // Written whole, then renamed: a reader never sees half a file.
-        let tmp = format!("{path}.tmp{}", std::process::id());
-        std::fs::write(&tmp, format!("{ready}\n"))
-            .and_then(|_| std::fs::rename(&tmp, path))
-            .map_err(|e| CliError::io(path.clone(), e))?;
+        f.commit(format!("{ready}\n").as_bytes())?;
     }
     if a.json {
         println!("{ready}");
@@ -864,9 +876,9 @@ fn serve(a: &ServeArgs) -> CliResult {
     {
         w.flush().map_err(|e| CliError::io(p.clone(), e))?;
     }
-    if let (Some(out), Some(p)) = (server.output(), &a.png) {
+    if let (Some(out), Some(f)) = (server.output(), png_out) {
         let png = shoal_sim2d::render::render_png(&out, 300.0)?;
-        std::fs::write(p, png).map_err(|e| CliError::io(p.clone(), e))?;
+        f.commit(&png)?;
     }
     print_serve_summary(&summary, a.json, a.timings)
 }

@@ -1,10 +1,12 @@
 //! `shoal tune`: APSO gait tuning on the simulator (thesis section 3.2).
 
+use std::path::Path;
 use std::sync::Mutex;
 
 use shoal_sim2d::FishParams;
 use shoal_sim2d::tune::{TuneSettings, search_amplitude_bounds, to_table, tune};
 
+use super::outfile::OutFile;
 use super::{CliError, CliResult};
 
 /// Arguments of `shoal tune`.
@@ -73,6 +75,12 @@ pub fn run(a: TuneArgs) -> CliResult {
     if n > 64 {
         return Err(CliError::Usage("at most 64 frequencies".into()));
     }
+    if n < 2 {
+        // Checked before the search: a one-row table is useless.
+        return Err(CliError::Usage(
+            "a speed table needs at least two frequencies (--min-freq < --max-freq, --step small enough)".into(),
+        ));
+    }
     let settings = TuneSettings {
         freqs: (0..n).map(|k| a.min_freq + a.step * k as f64).collect(),
         particles: a.particles,
@@ -92,6 +100,10 @@ pub fn run(a: TuneArgs) -> CliResult {
     settings
         .validate()
         .map_err(|e| CliError::Usage(e.to_string()))?;
+    // The output is reserved before the (long) search: a path that cannot be
+    // written, e.g. the default `scenarios/...` outside the repository, fails
+    // now, and a failed run leaves no file.
+    let out = OutFile::reserve(Path::new(&a.out))?;
     let (lo, hi) = search_amplitude_bounds(&FishParams::default(), &settings)?;
     let bar = Mutex::new(if a.quiet {
         None
@@ -129,7 +141,7 @@ pub fn run(a: TuneArgs) -> CliResult {
          # simulator shoal-sim2d; load with SpeedTable::load / the transition layer.\n",
     );
     text.push_str(&table.to_toml_string());
-    std::fs::write(&a.out, text).map_err(|e| CliError::io(a.out.clone(), e))?;
+    out.commit(text.as_bytes())?;
     println!("freq_hz  speed_cm_s  R1     R2     R3     phi12   phi13");
     for r in &rows {
         println!(

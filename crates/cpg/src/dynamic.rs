@@ -622,7 +622,7 @@ pub fn step_count(duration: f64, dt: f64) -> Result<usize> {
     positive("time step dt", dt)?;
     let n = (duration / dt * (1.0 + 1e-9)).floor();
     if n < 1.0 {
-        return Err(CpgError::OutOfRange {
+        return Err(CpgError::OutOfRangeLeftOpen {
             what: "time step dt",
             value: dt,
             min: 0.0,
@@ -683,13 +683,33 @@ pub fn simulate(model: &Model, schedule: &Schedule, duration: f64, dt: f64) -> R
         }
         cpg.step(dt)?;
         t.push((k + 1) as f64 * dt);
-        cpg.theta_into(&mut theta[(k + 1) * n..(k + 2) * n]);
+        let row = &mut theta[(k + 1) * n..(k + 2) * n];
+        cpg.theta_into(row);
+        if row.iter().any(|v| !v.is_finite()) {
+            return Err(CpgError::Diverged {
+                t: (k + 1) as f64 * dt,
+                dt,
+                gains: gains_of(model, &cpg.command()),
+            });
+        }
     }
     Ok(Simulation {
         joints: n,
         t,
         theta,
     })
+}
+
+/// The gains of `model` under `command`, with their values, for
+/// [`CpgError::Diverged`].
+fn gains_of(model: &Model, command: &DynCommand) -> String {
+    match model {
+        Model::Linear { gains, .. } => match gains.resolve(command.freq) {
+            Ok((a, b, m)) => format!("alpha = {a}, beta = {b}, mu = {m}"),
+            Err(_) => "the gains alpha, beta, mu".to_string(),
+        },
+        Model::Ijspeert(p) => format!("a_r = {}, a_x = {}, coupling w = {}", p.a_r, p.a_x, p.w),
+    }
 }
 
 /// Formats a simulation as CSV: header `t,theta1,...,thetaN`, then one row
@@ -712,4 +732,69 @@ pub fn write_csv(sim: &Simulation, out: &mut impl std::io::Write) -> std::io::Re
         writeln!(out, "{line}")?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod hardening_tests {
+    use super::*;
+
+    fn command() -> DynCommand {
+        DynCommand::new(1.0, std::vec![0.5; 3], std::vec![0.0; 3], std::vec![0.0; 2]).unwrap()
+    }
+
+    #[test]
+    fn a_diverging_state_is_an_error_naming_the_gains() {
+        let s = Schedule::constant(command()).unwrap();
+        let m = Model::Ijspeert(IjspeertParams {
+            a_r: 1e6,
+            a_x: 20.0,
+            w: 5.0,
+        });
+        match simulate(&m, &s, 0.1, 1e-3) {
+            Err(CpgError::Diverged { gains, .. }) => assert!(gains.contains("a_r = 1000000")),
+            other => panic!("{other:?}"),
+        }
+        let m = Model::Linear {
+            integrator: Integrator::Rk4,
+            gains: Gains {
+                alpha: Some(1e6),
+                beta: None,
+                mu: None,
+            },
+        };
+        assert!(matches!(
+            simulate(&m, &s, 0.1, 1e-3),
+            Err(CpgError::Diverged { .. })
+        ));
+        // The thesis's models stay finite and unchanged.
+        assert!(simulate(&Model::ijspeert(), &s, 0.1, 1e-3).is_ok());
+    }
+
+    #[test]
+    fn ijspeert_gains_are_bounded_and_dt_beyond_the_duration_is_left_open() {
+        for p in [
+            IjspeertParams {
+                a_r: 1e308,
+                a_x: 20.0,
+                w: 5.0,
+            },
+            IjspeertParams {
+                a_r: 20.0,
+                a_x: 1e7,
+                w: 5.0,
+            },
+            IjspeertParams {
+                a_r: 20.0,
+                a_x: 20.0,
+                w: 1e308,
+            },
+        ] {
+            assert!(
+                matches!(p.validate(), Err(CpgError::OutOfRange { .. })),
+                "{p:?}"
+            );
+        }
+        let e = step_count(1.0, 5.0).unwrap_err();
+        assert_eq!(e.to_string(), "time step dt = 5 is outside (0, 1]");
+    }
 }

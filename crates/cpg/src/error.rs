@@ -40,6 +40,34 @@ pub enum CpgError {
         /// Upper bound.
         max: f64,
     },
+    /// A value lies outside a left-open interval (min, max]: `min` itself
+    /// is rejected (e.g. a time step must be > 0 and <= the duration).
+    #[error("{what} = {value} is outside ({min}, {max}]")]
+    OutOfRangeLeftOpen {
+        /// Which parameter.
+        what: &'static str,
+        /// The offending value.
+        value: f64,
+        /// Lower bound (excluded).
+        min: f64,
+        /// Upper bound (included).
+        max: f64,
+    },
+    /// The state of a simulated CPG became NaN or infinite (std only): the
+    /// time step is too large for the model's gains (RK4 is stable only for
+    /// dt x gain below ~2.7), which `gains` names with their values.
+    #[cfg(feature = "std")]
+    #[error(
+        "the CPG state became non-finite at t = {t} s: time step dt = {dt} s is too large for {gains} (RK4 is stable only for dt x gain below ~2.7; use a smaller dt or smaller gains)"
+    )]
+    Diverged {
+        /// Time of the first non-finite sample (s).
+        t: f64,
+        /// The time step (s).
+        dt: f64,
+        /// The model's gains with their values, e.g. `"a_r = 1000000, a_x = 20, coupling w = 5"`.
+        gains: std::string::String,
+    },
     /// The CPG needs at least two joints (section 3.1.1: N >= 2). Only for
     /// joint counts chosen at run time (the `dynamic` module,
     /// std); the const-generic types check N >= 2 at compile time.

@@ -5,6 +5,7 @@ use crate::Real;
 use crate::command::{Command, Cpg, CpgState, assert_joints, check_correction, check_dt};
 use crate::error::{Result, non_negative, positive};
 use crate::linear::{axpy, rk4_combine};
+use crate::step::{MAX_GAIN, in_range};
 
 /// The constants of Ijspeert's model: gains a_r, a_x (rad/s, eqs. 3.17-3.18)
 /// and the uniform coupling weight w_ij = w for i != j (1/s, eq. 3.16).
@@ -30,11 +31,18 @@ impl<T: Real> Default for IjspeertParams<T> {
 }
 
 impl<T: Real> IjspeertParams<T> {
-    /// Checks a_r, a_x > 0 and w >= 0 (all finite).
+    /// Checks a_r, a_x in (0, [`MAX_GAIN`]] and w in [0, [`MAX_GAIN`]]
+    /// (all finite; the same bound as the linear CPG's gains, 1e6). RK4 is
+    /// stable only for dt times the largest gain below ~2.7: a simulation
+    /// whose state becomes non-finite fails with
+    /// [`CpgError::Diverged`](crate::CpgError::Diverged).
     pub fn validate(&self) -> Result<()> {
         positive("a_r", self.a_r)?;
+        in_range("a_r", self.a_r, 0.0, MAX_GAIN)?;
         positive("a_x", self.a_x)?;
+        in_range("a_x", self.a_x, 0.0, MAX_GAIN)?;
         non_negative("coupling weight w", self.w)?;
+        in_range("coupling weight w", self.w, 0.0, MAX_GAIN)?;
         Ok(())
     }
 }

@@ -232,7 +232,7 @@ pub struct MonteCarloOptions {
 
 /// Result of [`monte_carlo`].
 #[cfg(feature = "std")]
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct MonteCarloResult {
     /// Runs whose final max antiphase error is below `tol`.
     pub converged: usize,
@@ -252,7 +252,21 @@ pub fn monte_carlo(
     model: &crate::dynamics::PhaseModel,
     o: &MonteCarloOptions,
 ) -> Result<MonteCarloResult> {
-    use crate::dynamics::{Integrator, Parallelism, SimOptions, simulate};
+    let never = core::sync::atomic::AtomicBool::new(false);
+    // Never cancelled: always `Some`.
+    monte_carlo_cancellable(model, o, &never).map(|r| r.unwrap_or_default())
+}
+
+/// [`monte_carlo`] with a cancellation hook: `Ok(None)` soon after
+/// `cancel` is set (every run checks it as it integrates). The results
+/// are those of [`monte_carlo`].
+#[cfg(feature = "std")]
+pub fn monte_carlo_cancellable(
+    model: &crate::dynamics::PhaseModel,
+    o: &MonteCarloOptions,
+    cancel: &core::sync::atomic::AtomicBool,
+) -> Result<Option<MonteCarloResult>> {
+    use crate::dynamics::{Integrator, Parallelism, SimOptions, simulate_cancellable};
     use crate::error::positive;
     use rayon::prelude::*;
     if o.runs == 0 {
@@ -278,16 +292,20 @@ pub fn monte_carlo(
         integrator: Integrator::Rk4 { dt: o.dt },
         parallelism: Parallelism::Serial,
     };
-    let one = |r: usize| -> Result<(f64, Option<f64>)> {
+    // A run's (final error, sync time), None once cancelled.
+    type Run = Option<(f64, Option<f64>)>;
+    let one = |r: usize| -> Result<Run> {
         let th0 = crate::rng::initial_phases(o.seed, r as u64, n);
-        let traj = simulate(model, &th0, &sim)?;
+        let Some(traj) = simulate_cancellable(model, &th0, &sim, cancel)? else {
+            return Ok(None);
+        };
         let errs = error_series(model.graph(), &traj)?;
-        Ok((
+        Ok(Some((
             *errs.last().unwrap_or(&0.0),
             sync_time(&traj.times, &errs, o.tol),
-        ))
+        )))
     };
-    let res: Vec<Result<(f64, Option<f64>)>> = if o.parallel {
+    let res: Vec<Result<Run>> = if o.parallel {
         (0..o.runs).into_par_iter().map(one).collect()
     } else {
         (0..o.runs).map(one).collect()
@@ -295,17 +313,19 @@ pub fn monte_carlo(
     let mut final_errors = Vec::with_capacity(o.runs);
     let mut sync_times = Vec::with_capacity(o.runs);
     for r in res {
-        let (e, s) = r?;
+        let Some((e, s)) = r? else {
+            return Ok(None);
+        };
         final_errors.push(e);
         sync_times.push(s);
     }
     let converged = final_errors.iter().filter(|&&e| e < o.tol).count();
-    Ok(MonteCarloResult {
+    Ok(Some(MonteCarloResult {
         converged,
         fraction: converged as f64 / o.runs as f64,
         final_errors,
         sync_times,
-    })
+    }))
 }
 
 #[cfg(test)]

@@ -63,7 +63,7 @@ impl Formation {
         check_vertices(n)?;
         if lengths.windows(2).any(|w| w[0] % 2 == w[1] % 2) {
             return Err(FormationError::OffLattice(
-                "consecutive centred columns must differ in length by an odd number (use explicit positions)",
+                "consecutive centred columns must differ in length by an odd number (e.g. 2,3,4,3,2); other shapes: Formation::from_positions",
             ));
         }
         let mut positions = Vec::with_capacity(n);

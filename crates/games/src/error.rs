@@ -38,6 +38,27 @@ pub enum GamesError {
     /// A success-rate table (section 6.3.2) is malformed.
     #[error("malformed success-rate table: {0}")]
     MalformedTable(alloc_string::String),
+    /// A size or an amount of work above its limit in [`crate::limits`]
+    /// (checked before anything is allocated or run).
+    #[error("{name} = {value} is above the limit of {limit} (shoal_games::limits)")]
+    TooLarge {
+        /// The option or parameter (or product of them).
+        name: &'static str,
+        /// The requested value (saturated at `u64::MAX`).
+        value: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// A parameter whose value breaks its rule (with the value itself).
+    #[error("{name} = {value} is invalid: {rule}")]
+    OutOfRange {
+        /// The parameter's name.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// The rule it breaks.
+        rule: &'static str,
+    },
     /// A long computation was cancelled through its cancel flag.
     #[error("cancelled")]
     Cancelled,
@@ -74,6 +95,15 @@ pub enum GamesError {
         c: f64,
         /// Cooperation coefficient.
         k: f64,
+    },
+    /// The stage game's benefit and cost violate b > c > 0 (eq. 5.1; the
+    /// stage game takes k separately).
+    #[error("the stage game needs b > c > 0 (got b = {b}, c = {c})")]
+    BadBenefitCost {
+        /// Benefit.
+        b: f64,
+        /// Cost.
+        c: f64,
     },
     /// The bounds of the cooperation coefficient have k_min > k_max, are
     /// not positive, or k(0) lies outside them (eq. 5.16).

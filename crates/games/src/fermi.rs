@@ -140,12 +140,17 @@ impl FermiParams {
         if self.population < 2 {
             return Err(GamesError::PopulationTooSmall(self.population));
         }
-        if self.population > u32::MAX as usize {
-            return Err(GamesError::InvalidParameter {
-                name: "population",
-                reason: "at most 2^32 - 1 players",
-            });
-        }
+        crate::limits::check(
+            "population",
+            self.population as u64,
+            crate::limits::MAX_POPULATION as u64,
+        )?;
+        let (name, games) = match self.run_length {
+            RunLength::UntilAbsorbed { max_games } => ("max_games", max_games),
+            RunLength::Fixed { games } => ("fixed_games", games),
+        };
+        crate::limits::check_positive(name, games)?;
+        crate::limits::check(name, games, crate::limits::MAX_GAMES)?;
         for (name, v) in [
             ("beta", self.beta),
             ("eta", self.eta),
@@ -377,11 +382,14 @@ pub fn fermi_sweep(
     use std::sync::atomic::Ordering;
 
     base.validate()?;
-    if runs == 0 || runs > 1 << 40 {
-        return Err(GamesError::InvalidParameter {
-            name: "runs",
-            reason: "need 1 <= runs <= 2^40",
-        });
+    crate::limits::check_positive("runs", runs)?;
+    crate::limits::check("runs", runs, crate::limits::MAX_FERMI_RUNS)?;
+    if let RunLength::Fixed { games } = base.run_length {
+        crate::limits::check(
+            "total stage games (etas x runs x fixed_games)",
+            crate::limits::product(crate::limits::product(etas.len() as u64, runs), games),
+            crate::limits::MAX_TOTAL_GAMES,
+        )?;
     }
     let ns = game.strategies().len();
     if ns > 255 {

@@ -35,6 +35,7 @@
 extern crate alloc;
 
 pub mod error;
+pub mod limits;
 pub use error::GamesError;
 
 // Chapter 5 modules (snowdrift game, equilibria, reactive strategies,

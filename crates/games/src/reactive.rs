@@ -211,8 +211,15 @@ impl StageGame {
     /// Builds the stage game; needs `b > c > 0`, `1 <= m <= MAX_ROUNDS` and
     /// at least one strategy.
     pub fn new(strategies: &[Reactive], b: f64, c: f64, m: u32) -> Result<Self, GamesError> {
-        // Validates b > c > 0 through the base game (any k > 0).
-        crate::snowdrift::Snowdrift::new(b, c, 1.0)?;
+        // b > c > 0 (k is checked by `matrix`, at the k asked for).
+        if !(b.is_finite() && c.is_finite()) {
+            return Err(GamesError::NonFinite("stage game parameter b or c"));
+        }
+        if !(b > c && c > 0.0) {
+            return Err(GamesError::BadBenefitCost { b, c });
+        }
+        crate::limits::check_payoff("b", b)?;
+        crate::limits::check_payoff("c", c)?;
         if m == 0 {
             return Err(GamesError::InvalidParameter {
                 name: "m",
@@ -290,7 +297,13 @@ impl StageGame {
 
     /// The stage payoff matrix A(k) = A0 - k c N_cc (eq. 5.7); `k > 0`.
     pub fn matrix(&self, k: f64) -> Result<Matrix, GamesError> {
-        crate::snowdrift::Snowdrift::new(self.b, self.c, k)?;
+        if !(k.is_finite() && k > 0.0) {
+            return Err(GamesError::OutOfRange {
+                name: "k",
+                value: k,
+                rule: "the cooperation coefficient must be finite and > 0",
+            });
+        }
         let n = self.strategies.len();
         let data = self
             .base

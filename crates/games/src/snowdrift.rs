@@ -20,7 +20,8 @@ pub struct Snowdrift {
 }
 
 impl Snowdrift {
-    /// Validates `b > c > 0`, `k > 0` (all finite).
+    /// Validates `b > c > 0`, `k > 0` (all finite, at most
+    /// [`crate::limits::MAX_PAYOFF`]).
     pub fn new(b: f64, c: f64, k: f64) -> Result<Self, GamesError> {
         if !(b.is_finite() && c.is_finite() && k.is_finite()) {
             return Err(GamesError::NonFinite("snowdrift parameter b, c or k"));
@@ -28,6 +29,9 @@ impl Snowdrift {
         if !(b > c && c > 0.0 && k > 0.0) {
             return Err(GamesError::BadSnowdrift { b, c, k });
         }
+        crate::limits::check_payoff("b", b)?;
+        crate::limits::check_payoff("c", c)?;
+        crate::limits::check_payoff("k", k)?;
         Ok(Snowdrift { b, c, k })
     }
 

@@ -25,11 +25,21 @@ pub struct BudgetConfig {
     /// Fraction of the channel that may be used, in (0, 1] (1 = a perfect
     /// schedule, e.g. TDMA; lower it to leave room for collisions and commands).
     pub utilization: f64,
-    /// Heartbeat rate of each node (Hz), >= 0.
+    /// Heartbeat rate of each node (Hz), in [0, [`MAX_HEARTBEAT_HZ`]].
     pub heartbeat_hz: f64,
-    /// Number of hosts also sending heartbeats.
+    /// Number of hosts also sending heartbeats, at most [`MAX_HOSTS`].
     pub hosts: u32,
 }
+
+/// Largest heartbeat rate (Hz) [`budget`] accepts: 1 kHz, far above the
+/// default 1 Hz and the fish's 50 Hz control loop (a heartbeat is 15 wire
+/// bytes, so 1 kHz already takes 15 kB/s per node, more than a 115200-baud
+/// channel carries).
+pub const MAX_HEARTBEAT_HZ: f64 = 1000.0;
+
+/// Largest number of hosts [`budget`] accepts: the node addresses of the
+/// protocol (one byte, 255 broadcast) bound fish plus hosts.
+pub const MAX_HOSTS: u32 = 254;
 
 impl BudgetConfig {
     /// 8N1, full utilization, 1 Hz heartbeats, one host.
@@ -87,7 +97,7 @@ pub fn budget(cfg: &BudgetConfig) -> Result<Budget> {
             max: 254,
         });
     }
-    if cfg.bits_per_byte < 8 {
+    if !(8..=16).contains(&cfg.bits_per_byte) {
         return Err(Error::FieldRange {
             field: "bits_per_byte",
             value: cfg.bits_per_byte,
@@ -102,12 +112,19 @@ pub fn budget(cfg: &BudgetConfig) -> Result<Budget> {
             max: 1.0,
         });
     }
-    if !cfg.heartbeat_hz.is_finite() || cfg.heartbeat_hz < 0.0 {
+    if !cfg.heartbeat_hz.is_finite() || !(0.0..=MAX_HEARTBEAT_HZ).contains(&cfg.heartbeat_hz) {
         return Err(Error::OutOfRange {
             field: "heartbeat_hz",
             value: cfg.heartbeat_hz,
             min: 0.0,
-            max: f64::INFINITY,
+            max: MAX_HEARTBEAT_HZ,
+        });
+    }
+    if cfg.hosts > MAX_HOSTS {
+        return Err(Error::FieldRange {
+            field: "hosts",
+            value: cfg.hosts,
+            max: MAX_HOSTS,
         });
     }
     let bytes_per_s = cfg.baud as f64 / cfg.bits_per_byte as f64;
@@ -126,6 +143,27 @@ pub fn budget(cfg: &BudgetConfig) -> Result<Budget> {
         max_phase_hz: phase_bytes_per_s / (cfg.fish as f64 * phase as f64),
         max_phase_hz_no_heartbeat: usable / (cfg.fish as f64 * phase as f64),
     })
+}
+
+#[cfg(test)]
+mod range_tests {
+    use super::*;
+
+    #[test]
+    fn heartbeat_rate_hosts_and_bits_have_physical_ranges() {
+        let mut c = BudgetConfig::new(9600, 14);
+        for hz in [1e308, 1000.1, -1.0, f64::NAN, f64::INFINITY] {
+            c.heartbeat_hz = hz;
+            assert!(budget(&c).is_err(), "{hz}");
+        }
+        c.heartbeat_hz = MAX_HEARTBEAT_HZ;
+        assert!(budget(&c).is_ok());
+        c.hosts = u32::MAX;
+        assert!(budget(&c).is_err());
+        c.hosts = 1;
+        c.bits_per_byte = 17;
+        assert!(budget(&c).is_err());
+    }
 }
 
 #[cfg(test)]

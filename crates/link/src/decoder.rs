@@ -104,6 +104,20 @@ impl Decoder {
         &self.stats
     }
 
+    /// Bytes of an incomplete frame: received since the last delimiter and
+    /// not yet decoded (0 when the stream ended on a delimiter). A block
+    /// already longer than [`MAX_ENCODED`] reports [`MAX_ENCODED`] (see
+    /// [`pending_too_long`](Self::pending_too_long)).
+    pub fn pending(&self) -> usize {
+        self.len
+    }
+
+    /// Whether the incomplete frame is already longer than [`MAX_ENCODED`]
+    /// (it will be dropped as `too_long` at its delimiter).
+    pub fn pending_too_long(&self) -> bool {
+        self.overflow
+    }
+
     /// Forgets a partial block (e.g. after a port was reopened). Counters stay.
     pub fn reset(&mut self) {
         self.len = 0;
@@ -248,5 +262,24 @@ mod tests {
         assert!(matches!(got[0], Some(Err(Error::TooLong { .. }))));
         assert_eq!(got[1], Some(Ok(b)));
         assert_eq!(d.stats().too_long, 1);
+    }
+}
+
+#[cfg(test)]
+mod pending_tests {
+    use super::*;
+
+    #[test]
+    fn trailing_bytes_without_a_delimiter_are_pending() {
+        let mut d = Decoder::new();
+        assert_eq!(d.feed(&[0x00, 0x03]).count(), 0);
+        assert_eq!(d.pending(), 1);
+        assert!(!d.pending_too_long());
+        d.reset();
+        assert_eq!(d.pending(), 0);
+        let long = [1u8; MAX_ENCODED + 5];
+        assert_eq!(d.feed(&long).count(), 0);
+        assert_eq!(d.pending(), MAX_ENCODED);
+        assert!(d.pending_too_long());
     }
 }

@@ -45,6 +45,8 @@
 //! ```
 
 use std::collections::VecDeque;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use rand_xoshiro::Xoshiro256PlusPlus;
 use rand_xoshiro::rand_core::{Rng, SeedableRng};
@@ -69,6 +71,33 @@ pub struct RadioConfig {
     pub shared_medium: bool,
     /// Master seed.
     pub seed: u64,
+    /// Cancellation hook: once set, every [`SimRadio::send`] fails with
+    /// [`Error::Timeout`]`("cancelled")`, which ends a simulation loop (a
+    /// Ctrl-C from Python). Not set by default; ignored by `==`.
+    pub cancel: CancelHook,
+}
+
+/// A flag another thread sets to stop a simulation using the radio
+/// (see [`RadioConfig::cancel`]); compares equal to every other hook.
+#[derive(Clone, Debug, Default)]
+pub struct CancelHook(Option<Arc<AtomicBool>>);
+
+impl CancelHook {
+    /// A hook watching `flag`.
+    pub fn new(flag: Arc<AtomicBool>) -> Self {
+        CancelHook(Some(flag))
+    }
+
+    /// True once the flag is set.
+    pub fn is_set(&self) -> bool {
+        self.0.as_ref().is_some_and(|f| f.load(Ordering::Relaxed))
+    }
+}
+
+impl PartialEq for CancelHook {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl RadioConfig {
@@ -83,6 +112,7 @@ impl RadioConfig {
             bit_error_rate: 0.0,
             shared_medium: true,
             seed,
+            cancel: CancelHook::default(),
         }
     }
 
@@ -205,6 +235,9 @@ impl SimRadio {
     /// Node `src` writes `bytes` at simulated time `now_ns` (not before the
     /// radio's current time). Returns the time its last byte leaves the air.
     pub fn send(&mut self, src: usize, bytes: &[u8], now_ns: u64) -> Result<u64> {
+        if self.cfg.cancel.is_set() {
+            return Err(Error::Timeout("cancelled".into()));
+        }
         if src >= self.nodes {
             return Err(Error::Parameter(format!("node {src} does not exist")));
         }

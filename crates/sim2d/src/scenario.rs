@@ -371,6 +371,17 @@ impl Scenario {
         }
         self.camera.validate()?;
         self.fish.validate()?;
+        if let Some(first) = self.command.first()
+            && first.t != 0.0
+        {
+            return Err(SimError::param(
+                "t",
+                format!(
+                    "the first [[command]] must start at t = 0 (to wait, give freq = 0 at t = 0), got {}",
+                    first.t
+                ),
+            ));
+        }
         let mut last = f64::NEG_INFINITY;
         for c in &self.command {
             non_negative("t", c.t)?;

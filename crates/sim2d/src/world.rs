@@ -32,12 +32,45 @@ impl Default for TankParams {
 
 impl TankParams {
     /// Checks the values.
+    /// Length and width must lie in [[`MIN_TANK_SIDE`], [`MAX_TANK_SIDE`]]
+    /// = [0.2, 1000] m, the wall thickness in (0, [`MAX_WALL`]] = (0, 1] m
+    /// and at most a quarter of the shorter side.
     pub fn validate(&self) -> Result<(), SimError> {
-        positive("tank.length", self.length)?;
-        positive("tank.width", self.width)?;
-        positive("tank.wall", self.wall)
+        for (name, v) in [("tank.length", self.length), ("tank.width", self.width)] {
+            positive(name, v)?;
+            if !(MIN_TANK_SIDE..=MAX_TANK_SIDE).contains(&v) {
+                return Err(SimError::param(
+                    name,
+                    format!("must be in [{MIN_TANK_SIDE}, {MAX_TANK_SIDE}] m, got {v}"),
+                ));
+            }
+        }
+        positive("tank.wall", self.wall)?;
+        let max_wall = MAX_WALL.min(self.length.min(self.width) / 4.0);
+        if self.wall > max_wall {
+            return Err(SimError::param(
+                "tank.wall",
+                format!(
+                    "must be in (0, {max_wall}] m (at most {MAX_WALL} m and a quarter of the tank's shorter side), got {}",
+                    self.wall
+                ),
+            ));
+        }
+        Ok(())
     }
 }
+
+/// Shortest side of a tank (m): 0.2 m, half a fish's length.
+pub const MIN_TANK_SIDE: f64 = 0.2;
+
+/// Longest side of a tank (m): 1 km, far beyond a pool or flume (the
+/// formation flume is 10 m) and small enough that positions keep
+/// sub-millimetre resolution in rapier's `f32`.
+pub const MAX_TANK_SIDE: f64 = 1000.0;
+
+/// Thickest tank wall (m); a wall is also at most a quarter of the tank's
+/// shorter side.
+pub const MAX_WALL: f64 = 1.0;
 
 /// The removable obstacle (98 x 8 x 26 cm; 1.6, 2.0 or 2.5 kg, section
 /// 6.3.1) standing on the floor across the gap of a divider at `x`, between

@@ -369,7 +369,9 @@ def fermi_sweep(
     seed 1, b, c, m as :func:`stage_matrix`, and shoal-games'
     ``FermiParams::thesis``: population 12, beta 2, k0 0.5, k in [0.1, 1.5],
     runs until absorption capped at 10^7 games (``fixed_games``: exactly
-    that many)."""
+    that many). Limits (``shoal_games::limits``, checked before any work):
+    population <= 2^20, 1 <= max_games, fixed_games <= 10^9, runs <= 2^40,
+    etas x runs x fixed_games <= 10^12."""
     try:
         e = [float(v) for v in (thesis_etas() if etas is None else etas)]
     except (TypeError, ValueError) as err:

@@ -18,6 +18,8 @@ so :func:`evolve` with ``run=r`` reproduces run ``r`` of :func:`run` (and of
 
 from __future__ import annotations
 
+import math
+
 from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, TypedDict, cast
 
 import numpy as np
@@ -58,6 +60,8 @@ __all__ = [
 # The presets are the Rust engine's (``shoal_games::obstacle::experiments``).
 #: The steepness of eq. (6.2) chosen in section 6.3.2.
 BETA: float = _shoal.OBSTACLE_BETA
+#: Largest group N (shoal_games::limits::MAX_FISH).
+MAX_FISH: int = _shoal.OBSTACLE_MAX_FISH
 #: Group sizes of the statistical sweep (section 6.4.2).
 SWEEP_N: Tuple[int, ...] = tuple(_shoal.OBSTACLE_SWEEP_N)
 #: Update rates of the sweep (0.1 .. 0.9).
@@ -96,17 +100,29 @@ def schedule(
     Give one of ``threshold`` (fixed T), ``threshold_frac`` (T = f N) or
     ``segments``; the default is T = 0.4 N.
     """
+    from ..errors import ParameterError
+
     given = sum(x is not None for x in (threshold, threshold_frac, segments))
     if given > 1:
-        from ..errors import ParameterError
-
         raise ParameterError("give only one of threshold, threshold_frac, segments")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or not 1 <= n <= MAX_FISH:
+        raise ParameterError(
+            "fish (N) = %r is not an integer in [1, %d] (shoal_games::limits::MAX_FISH)"
+            % (n, MAX_FISH)
+        )
+
+    def finite(name: str, value: float) -> float:
+        v = float(value)
+        if not math.isfinite(v) or v < 0.0:
+            raise ParameterError("%s = %r: must be finite and >= 0" % (name, value))
+        return v
+
     if segments is not None:
-        return [(int(k), float(t)) for k, t in segments]
+        return [(int(k), finite("segments threshold", t)) for k, t in segments]
     if threshold is not None:
-        return [(1, float(threshold))]
+        return [(1, finite("threshold", threshold))]
     if threshold_frac is not None:
-        return [(1, float(threshold_frac) * n)]
+        return [(1, finite("threshold_frac", threshold_frac) * n)]
     return [(1, 0.4 * n)]
 
 
@@ -137,6 +153,8 @@ def evolve(
     free-rider), ``role_counts`` and ``role_percent`` (N x 3).
     ``literal=True`` uses the literal reading of the thesis (N exponential
     decision times) instead of the fast sampler: same law, other stream use.
+    The record holds at most 2^26 values: tasks x N <= 67 108 864 (and
+    N <= 4095, tasks <= 10^9), checked before anything is allocated.
     """
     sched = schedule(n, threshold, threshold_frac, segments)
     init = None if initial is None else [float(s) for s in initial]
@@ -161,7 +179,12 @@ def run(
 ) -> ObstacleRunRecord:
     """Means over ``runs`` evolutions of one point: ``n_c``, ``n_b``,
     ``n_c_frac``, ``n_b_frac``, ``mean_s``, ``success_rate`` and their 95 %
-    confidence half-widths over runs in ``ci95``."""
+    confidence half-widths over runs in ``ci95``.
+
+    Limits (``shoal_games::limits``, checked before any work; a
+    ``ParameterError`` names the parameter and the limit): N <= 4095,
+    ``tasks`` <= 10^9, ``runs`` <= 2^24, ``threads`` in 1..1024 (None: all
+    cores), tasks x runs <= 10^12."""
     sched = schedule(n, threshold, threshold_frac, segments)
     init = None if initial is None else [float(s) for s in initial]
     return _shoal.obstacle_run(
@@ -268,7 +291,8 @@ def sweep(
     ``mean_s``, ``success_rate`` and ``<name>_ci95``) is an array of shape
     ``(len(ns), len(lambdas), len(threshold_fracs))``; ``wall_seconds`` and
     ``total_tasks`` describe the run. The defaults are the thesis's sweep
-    (1.08e9 tasks).
+    (1.08e9 tasks). Limits as :func:`run`, plus at most 2^20 points and
+    points x runs <= 2^24.
     """
     raw = _shoal.obstacle_sweep(
         [int(n) for n in ns],

@@ -3,6 +3,7 @@
 
 use alloc::vec;
 use alloc::vec::Vec;
+use core::sync::atomic::{AtomicBool, Ordering};
 
 use super::kernel::*;
 use super::{Parallelism, PhaseModel};
@@ -140,6 +141,22 @@ impl DormandPrince {
         t: &mut f64,
         t_end: f64,
     ) -> Result<()> {
+        let never = AtomicBool::new(false);
+        self.advance_cancellable(model, theta, t, t_end, &never)
+            .map(|_| ())
+    }
+
+    /// [`DormandPrince::advance`] with a cancellation hook: returns
+    /// `Ok(false)` (with `theta` and `t` at the last accepted step) as soon
+    /// as `cancel` is set, checked before every step; `Ok(true)` when done.
+    pub fn advance_cancellable(
+        &mut self,
+        model: &PhaseModel,
+        theta: &mut [f64],
+        t: &mut f64,
+        t_end: f64,
+        cancel: &AtomicBool,
+    ) -> Result<bool> {
         let n = model.len();
         if theta.len() != n || self.x.len() != n {
             return Err(FormationError::SizeMismatch {
@@ -159,6 +176,9 @@ impl DormandPrince {
             self.fsal = true;
         }
         while *t < t_end {
+            if cancel.load(Ordering::Relaxed) {
+                return Ok(false);
+            }
             let last = t_end - *t <= self.h * (1.0 + 1e-12);
             let h = if last { t_end - *t } else { self.h };
             let err = self.try_step(model, theta, h);
@@ -186,7 +206,7 @@ impl DormandPrince {
                 }
             }
         }
-        Ok(())
+        Ok(true)
     }
 
     /// Forgets the FSAL derivative (after `theta` was changed externally).

@@ -23,6 +23,7 @@
 
 use alloc::vec;
 use alloc::vec::Vec;
+use core::sync::atomic::{AtomicBool, Ordering};
 
 use crate::error::{FormationError, Result, positive};
 use crate::graph::Graph;
@@ -215,7 +216,7 @@ impl Default for SimOptions {
 }
 
 /// Recorded phases: `phases[k * n + i]` is theta_i at `times[k]` (unwrapped).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Trajectory {
     /// Number of oscillators.
     pub n: usize,
@@ -250,6 +251,23 @@ impl Trajectory {
 /// Simulates eq. (4.4) from `theta0` at t = 0 to `opts.t_end`, recording
 /// every `opts.sample_interval` (and at both ends).
 pub fn simulate(model: &PhaseModel, theta0: &[f64], opts: &SimOptions) -> Result<Trajectory> {
+    let never = AtomicBool::new(false);
+    // Never cancelled: always `Some`.
+    Ok(simulate_cancellable(model, theta0, opts, &never)?.unwrap_or_default())
+}
+
+/// RK4 steps between two looks at the cancellation flag.
+const CANCEL_STRIDE: u64 = 64;
+
+/// [`simulate`] with a cancellation hook: `Ok(None)` as soon as `cancel`
+/// is set (checked every 64 RK4 steps, every accepted or
+/// rejected Dormand-Prince step). The results are those of [`simulate`].
+pub fn simulate_cancellable(
+    model: &PhaseModel,
+    theta0: &[f64],
+    opts: &SimOptions,
+    cancel: &AtomicBool,
+) -> Result<Option<Trajectory>> {
     model.check_phases(theta0)?;
     positive("t_end", opts.t_end)?;
     positive("sample_interval", opts.sample_interval)?;
@@ -275,6 +293,9 @@ pub fn simulate(model: &PhaseModel, theta0: &[f64], opts: &SimOptions) -> Result
             traj.times.reserve((steps / stride + 2) as usize);
             let mut rk = Rk4::new(n, opts.parallelism);
             for s in 1..=steps {
+                if s % CANCEL_STRIDE == 0 && cancel.load(Ordering::Relaxed) {
+                    return Ok(None);
+                }
                 rk.step_unchecked(model, &mut theta, dt);
                 if s % stride == 0 || s == steps {
                     traj.times.push(s as f64 * dt);
@@ -293,14 +314,16 @@ pub fn simulate(model: &PhaseModel, theta0: &[f64], opts: &SimOptions) -> Result
             let mut k = 1u64;
             while t < opts.t_end {
                 let target = (k as f64 * opts.sample_interval).min(opts.t_end);
-                dp.advance(model, &mut theta, &mut t, target)?;
+                if !dp.advance_cancellable(model, &mut theta, &mut t, target, cancel)? {
+                    return Ok(None);
+                }
                 traj.times.push(t);
                 traj.phases.extend_from_slice(&theta);
                 k += 1;
             }
         }
     }
-    Ok(traj)
+    Ok(Some(traj))
 }
 
 #[cfg(test)]

@@ -46,7 +46,7 @@ use super::task::{
 use crate::GamesError;
 
 /// The largest group the integer sampler supports (weights sum below 2^64).
-pub const MAX_FISH: usize = 4095;
+pub use crate::limits::MAX_FISH;
 
 /// Below this total weight the initiator draw is resolved in f64.
 const INT_WEIGHT_FLOOR: u64 = 1 << 40;
@@ -93,8 +93,10 @@ impl ThresholdSchedule {
         Ok(Self { segments })
     }
 
-    /// Any schedule T(k) for tasks 1..=tasks, compressed into segments.
+    /// Any schedule T(k) for tasks 1..=tasks (at most
+    /// [`crate::limits::MAX_TASKS`]), compressed into segments.
     pub fn from_fn(tasks: u64, mut f: impl FnMut(u64) -> f64) -> Result<Self, GamesError> {
+        crate::limits::check("tasks", tasks, crate::limits::MAX_TASKS)?;
         let mut segments: Vec<(u64, f64)> = Vec::new();
         for k in 1..=tasks.max(1) {
             let t = f(k);
@@ -109,7 +111,12 @@ impl ThresholdSchedule {
     /// Parses `"1:1.0,2001:9.0,4001:1.0"` (first task : T, comma-separated).
     pub fn parse(text: &str) -> Result<Self, GamesError> {
         let mut segments = Vec::new();
-        for part in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        for part in text.split(',').map(str::trim) {
+            if part.is_empty() {
+                return Err(GamesError::MalformedSchedule(alloc::format!(
+                    "`{text}` has an empty entry (entries are `task:T`, separated by single commas)"
+                )));
+            }
             let (k, t) = part.split_once(':').ok_or_else(|| {
                 GamesError::MalformedSchedule(alloc::format!("`{part}` is not `task:T`"))
             })?;
@@ -270,8 +277,22 @@ pub struct Trace {
 }
 
 impl Trace {
-    /// An empty trace for N fish with room for `tasks` tasks.
+    /// An empty trace for N fish with room for `tasks` tasks, or
+    /// [`GamesError::TooLarge`] above [`crate::limits::MAX_TRACE_VALUES`]
+    /// values (checked before anything is allocated).
+    pub fn try_with_capacity(n: usize, tasks: u64) -> Result<Self, GamesError> {
+        crate::limits::check_fish(n)?;
+        crate::limits::check_trace(n, tasks)?;
+        Ok(Self::with_capacity(n, tasks as usize))
+    }
+
+    /// An empty trace for N fish with room for `tasks` tasks. The room is
+    /// capped at [`crate::limits::MAX_TRACE_VALUES`] values (it grows past
+    /// it as tasks are recorded); user input goes through
+    /// [`Trace::try_with_capacity`].
     pub fn with_capacity(n: usize, tasks: usize) -> Self {
+        let cap = crate::limits::MAX_TRACE_VALUES as usize;
+        let tasks = tasks.min(cap / n.max(1));
         Self {
             n,
             personalities: Vec::with_capacity(n * tasks),
@@ -417,18 +438,9 @@ impl Evolution {
     /// `tasks` tasks, beta = 10.
     pub fn new(n: usize, lambda: f64, threshold: f64, tasks: u64) -> Result<Self, GamesError> {
         check_group_size(n)?;
-        if n > MAX_FISH {
-            return Err(GamesError::InvalidParameter {
-                name: "n",
-                reason: "at most 4095 fish",
-            });
-        }
-        if tasks == 0 {
-            return Err(GamesError::InvalidParameter {
-                name: "tasks",
-                reason: "must be >= 1",
-            });
-        }
+        crate::limits::check_fish(n)?;
+        crate::limits::check_positive("tasks", tasks)?;
+        crate::limits::check("tasks", tasks, crate::limits::MAX_TASKS)?;
         let schedule = ThresholdSchedule::constant(threshold);
         schedule.validate(n)?;
         Ok(Self {
@@ -440,9 +452,19 @@ impl Evolution {
         })
     }
 
-    /// Replaces the steepness beta of eq. (6.2) (>= 0, +inf: step).
+    /// Replaces the steepness beta of eq. (6.2): finite and >= 0 (the step
+    /// limit +inf of [`super::task::success_probability`] is not an
+    /// evolution parameter: it is not representable in the JSON outputs;
+    /// a large finite beta such as 1e6 is the step up to n_C = T exactly).
     pub fn with_beta(mut self, beta: f64) -> Result<Self, GamesError> {
         check_beta(beta)?;
+        if beta.is_infinite() {
+            return Err(GamesError::OutOfRange {
+                name: "beta",
+                value: beta,
+                rule: "must be finite and >= 0 (use a large finite beta, e.g. 1e6, for the step limit)",
+            });
+        }
         self.beta = beta;
         Ok(self)
     }
@@ -525,6 +547,19 @@ impl Evolution {
         let mut obs = Trace::with_capacity(self.n(), self.tasks as usize);
         self.run(rng, &mut obs);
         obs
+    }
+
+    /// [`Evolution::trace`], or [`GamesError::TooLarge`] (before any work)
+    /// when the record exceeds [`crate::limits::MAX_TRACE_VALUES`].
+    pub fn try_trace<R: Rng>(&self, rng: &mut R) -> Result<Trace, GamesError> {
+        self.check_trace()?;
+        Ok(self.trace(rng))
+    }
+
+    /// Whether the full record of one run is within
+    /// [`crate::limits::MAX_TRACE_VALUES`].
+    pub fn check_trace(&self) -> Result<(), GamesError> {
+        crate::limits::check_trace(self.n(), self.tasks)
     }
 
     /// The engine proper, on caller-owned fish (len N) and a role buffer

@@ -169,9 +169,10 @@ fn sse(table: &SuccessTable, t: f64, beta: f64) -> f64 {
 /// squares (section 6.3.2).
 pub fn fit_threshold(table: &SuccessTable, beta: f64) -> Result<FitResult, GamesError> {
     if !(beta.is_finite() && beta > 0.0) {
-        return Err(GamesError::InvalidParameter {
+        return Err(GamesError::OutOfRange {
             name: "beta",
-            reason: "the fit needs a finite beta > 0 (T is not identifiable at beta = 0)",
+            value: beta,
+            rule: "the fit needs a finite beta > 0 (T is not identifiable at beta = 0)",
         });
     }
     let lo = table.n_c.iter().cloned().fold(f64::INFINITY, f64::min) - 2.0;
@@ -269,6 +270,20 @@ pub fn min_acceptable_beta(
     lo: f64,
     hi: f64,
 ) -> Result<Option<f64>, GamesError> {
+    if !(rmse_max.is_finite() && rmse_max > 0.0) {
+        return Err(GamesError::OutOfRange {
+            name: "rmse_max",
+            value: rmse_max,
+            rule: "must be a finite number > 0",
+        });
+    }
+    if !(lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo) {
+        return Err(GamesError::OutOfRange {
+            name: "beta range",
+            value: if lo.is_finite() && lo > 0.0 { hi } else { lo },
+            rule: "need finite 0 < lo <= hi",
+        });
+    }
     let worst = |b: f64| -> Result<f64, GamesError> {
         Ok(fit_all(tables, b)?
             .iter()

@@ -19,6 +19,7 @@ use serde::Serialize;
 use super::evolution::{Evolution, RunSummary};
 use super::stats::{Estimate, StreamingMean};
 use crate::GamesError;
+use crate::limits;
 
 /// The 64-bit key of unit (point, run) under master seed `seed`:
 /// `k = m(m(m(seed) ^ point) ^ run)` with m one SplitMix64 step.
@@ -151,6 +152,17 @@ pub fn reduce_point(point: u64, evolution: &Evolution, runs: &[RunSummary]) -> P
     }
 }
 
+/// A confidence half-width as a CSV cell: empty where it is undefined (a
+/// point with one run has no interval; [`Estimate::half_width`] is then
+/// infinite).
+fn ci_cell(half_width: f64) -> String {
+    if half_width.is_finite() {
+        half_width.to_string()
+    } else {
+        String::new()
+    }
+}
+
 /// A sweep's result with the parameters that produced it.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct SweepResult {
@@ -170,7 +182,8 @@ pub struct SweepResult {
 
 impl SweepResult {
     /// CSV: one line per point, every parameter in the columns and the
-    /// master seed in a leading `#` comment line.
+    /// master seed in a leading `#` comment line; the `_ci` cells of a
+    /// point with one run are empty (no interval).
     pub fn to_csv(&self) -> String {
         let mut out = format!(
             "# shoal games sweep: seed={} runs={} total_tasks={} wall_seconds={:.3} threads={}\n",
@@ -194,21 +207,57 @@ impl SweepResult {
                 p.tasks,
                 p.runs,
                 self.seed,
-                format_args!("{},{}", m.n_c, c.n_c),
-                format_args!("{},{}", m.n_b, c.n_b),
-                format_args!("{},{}", m.n_c_frac, c.n_c_frac),
-                format_args!("{},{}", m.n_b_frac, c.n_b_frac),
-                format_args!("{},{}", m.mean_s, c.mean_s),
-                format_args!("{},{}", m.success_rate, c.success_rate)
+                format_args!("{},{}", m.n_c, ci_cell(c.n_c)),
+                format_args!("{},{}", m.n_b, ci_cell(c.n_b)),
+                format_args!("{},{}", m.n_c_frac, ci_cell(c.n_c_frac)),
+                format_args!("{},{}", m.n_b_frac, ci_cell(c.n_b_frac)),
+                format_args!("{},{}", m.mean_s, ci_cell(c.mean_s)),
+                format_args!("{},{}", m.success_rate, ci_cell(c.success_rate))
             ));
         }
         out
     }
 
-    /// JSON (pretty), with the parameters.
+    /// JSON (pretty), with the parameters. An undefined half-width (one
+    /// run) is `null`.
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).unwrap_or_else(|e| format!("{{\"error\":\"{e}\"}}"))
     }
+}
+
+/// Checks a sweep's sizes and work against [`crate::limits`] before any
+/// work: `1 <= runs <= MAX_RUNS`, `1 <= points <= MAX_POINTS`, points x
+/// runs <= `MAX_UNITS`, the tasks of every unit <= `MAX_TOTAL_TASKS`,
+/// threads in `1..=MAX_THREADS`. [`run_sweep`] calls it first.
+pub fn check_sweep(
+    points: &[Evolution],
+    runs: u64,
+    threads: Option<usize>,
+) -> Result<(), GamesError> {
+    use crate::limits::{self, MAX_POINTS, MAX_RUNS, MAX_TOTAL_TASKS, MAX_UNITS};
+    limits::check_positive("runs", runs)?;
+    limits::check("runs", runs, MAX_RUNS)?;
+    if points.is_empty() {
+        return Err(GamesError::InvalidParameter {
+            name: "points",
+            reason: "the sweep has no point",
+        });
+    }
+    limits::check("sweep points", points.len() as u64, MAX_POINTS as u64)?;
+    limits::check(
+        "points x runs",
+        limits::product(points.len() as u64, runs),
+        MAX_UNITS,
+    )?;
+    let tasks = points
+        .iter()
+        .fold(0u64, |acc, e| acc.saturating_add(e.tasks()));
+    limits::check(
+        "total tasks (tasks x runs over all points)",
+        limits::product(tasks, runs),
+        MAX_TOTAL_TASKS,
+    )?;
+    limits::check_threads(threads)
 }
 
 /// Runs `runs` independent evolutions of every point in parallel over the
@@ -219,18 +268,7 @@ pub fn run_sweep(
     seed: u64,
     control: Control<'_>,
 ) -> Result<SweepResult, GamesError> {
-    if runs == 0 {
-        return Err(GamesError::InvalidParameter {
-            name: "runs",
-            reason: "must be >= 1",
-        });
-    }
-    if points.is_empty() {
-        return Err(GamesError::InvalidParameter {
-            name: "points",
-            reason: "the sweep has no point",
-        });
-    }
+    check_sweep(points, runs, control.threads)?;
     let start = Instant::now();
     let job = || -> Result<(Vec<RunSummary>, usize), GamesError> {
         let units = points.len() as u64 * runs;
@@ -256,7 +294,7 @@ pub fn run_sweep(
     };
     let (summaries, threads) = match control.threads {
         Some(t) => rayon::ThreadPoolBuilder::new()
-            .num_threads(t.max(1))
+            .num_threads(t)
             .build()
             .map_err(|_| GamesError::InvalidParameter {
                 name: "threads",
@@ -289,7 +327,8 @@ pub fn run_sweep(
 }
 
 /// The grid of fixed-task points N x lambda x T/N (section 6.4.2), in that
-/// nesting order (N outermost), beta and tasks common.
+/// nesting order (N outermost), beta and tasks common; at most
+/// [`crate::limits::MAX_POINTS`] points.
 pub fn grid(
     ns: &[usize],
     lambdas: &[f64],
@@ -297,7 +336,17 @@ pub fn grid(
     tasks: u64,
     beta: f64,
 ) -> Result<Vec<Evolution>, GamesError> {
-    let mut out = Vec::with_capacity(ns.len() * lambdas.len() * threshold_fracs.len());
+    let count = limits::product(
+        limits::product(ns.len() as u64, lambdas.len() as u64),
+        threshold_fracs.len() as u64,
+    );
+    limits::check("sweep points", count, limits::MAX_POINTS as u64)?;
+    for &n in ns {
+        // Before any point is built (each holds N fish).
+        crate::obstacle::task::check_group_size(n)?;
+        limits::check_fish(n)?;
+    }
+    let mut out = Vec::with_capacity(count as usize);
     for &n in ns {
         for &l in lambdas {
             for &f in threshold_fracs {

@@ -51,13 +51,21 @@ pub fn check_group_size(n: usize) -> Result<(), GamesError> {
 }
 
 /// Checks the steepness: beta >= 0, not NaN (+inf is the step limit).
+/// The error carries the value and the rule it breaks.
 pub fn check_beta(beta: f64) -> Result<(), GamesError> {
     if beta >= 0.0 {
         Ok(())
-    } else {
-        Err(GamesError::InvalidParameter {
+    } else if beta.is_nan() {
+        Err(GamesError::OutOfRange {
             name: "beta",
-            reason: "must be >= 0 (+inf is the step limit), not NaN",
+            value: beta,
+            rule: "must be a number >= 0",
+        })
+    } else {
+        Err(GamesError::OutOfRange {
+            name: "beta",
+            value: beta,
+            rule: "must be >= 0",
         })
     }
 }

@@ -154,7 +154,13 @@ impl Replicator {
                 reason: "more than 1e8 steps",
             });
         }
-        let every = every.max(1);
+        if every == 0 {
+            return Err(GamesError::OutOfRange {
+                name: "every",
+                value: 0.0,
+                rule: "must be at least 1 (record every n-th step)",
+            });
+        }
         let steps = (t_end / dt).ceil() as usize;
         let mut x = x0.to_vec();
         let mut out = Trajectory::default();
