@@ -135,8 +135,13 @@ fn write(path: PathBuf, bytes: impl IntoIterator<Item = u8>) {
 
 /// Runs the NumPy implementation on `f`: (osc-steps/s wall, per CPU second,
 /// max |difference| from the Rust RK4 after 20 steps).
-fn numpy_rate(py: &str, f: &Formation, secs: f64) -> Result<(f64, f64, f64), String> {
-    let dir = std::env::temp_dir().join(format!("shoal-formation-bench-{}", std::process::id()));
+/// `mode`: `csr` (sparse mat-vecs) or `diagonals` (the improved form:
+/// shifted slices, one tan per stage, in place; issue 16).
+fn numpy_rate(py: &str, f: &Formation, secs: f64, mode: &str) -> Result<(f64, f64, f64), String> {
+    let dir = std::env::temp_dir().join(format!(
+        "shoal-formation-bench-{}-{mode}",
+        std::process::id()
+    ));
     std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
     let g = f.graph();
     let (off, nb) = g.csr();
@@ -164,6 +169,7 @@ fn numpy_rate(py: &str, f: &Formation, secs: f64) -> Result<(f64, f64, f64), Str
         .arg(&dir)
         .arg("20")
         .arg(secs.to_string())
+        .arg(mode)
         .output()
         .map_err(|e| e.to_string())?;
     if !out.status.success() {
@@ -216,38 +222,26 @@ fn summary() {
         let n = f.len();
         let (s, s_cpu) = rust_rate(&f, Parallelism::Serial, secs);
         let (p, _) = rust_rate(&f, Parallelism::Rayon, secs);
-        let np = match (&py, n <= 20_000) {
-            (Some(py), true) => match numpy_rate(py, &f, secs) {
-                Ok((r, r_cpu, diff)) => {
-                    assert!(diff < 1e-9, "numpy and Rust RK4 disagree by {diff}");
-                    println!(
-                        "   {name:>5}: numpy agrees with the Rust RK4 to {diff:.1e} after 20 steps"
-                    );
-                    Some((r, r_cpu))
-                }
-                Err(e) => {
-                    println!("   numpy run failed: {e}");
-                    None
-                }
-            },
-            _ => None,
-        };
         let cpu = s_cpu.map_or("-".to_string(), |c| format!("{c:.3e}"));
-        match np {
-            Some((r, r_cpu)) => {
-                let cpu_ratio = s_cpu.map_or("-".to_string(), |c| format!("{:.1}x", c / r_cpu));
-                println!(
-                    "   {name:>5} n = {n:>8}: serial wall {s:.3e} cpu {cpu}  rayon wall {p:.3e}  numpy wall {r:.3e} cpu {r_cpu:.3e}"
-                );
-                println!(
-                    "         ratios to numpy: serial wall {:.1}x, serial cpu {cpu_ratio}, rayon wall {:.1}x",
-                    s / r,
-                    p / r
-                );
+        println!("   {name:>5} n = {n:>8}: serial wall {s:.3e} cpu {cpu}  rayon wall {p:.3e}");
+        if let (Some(py), true) = (&py, n <= 20_000) {
+            for mode in ["csr", "diagonals"] {
+                match numpy_rate(py, &f, secs, mode) {
+                    Ok((r, r_cpu, diff)) => {
+                        assert!(
+                            diff < 1e-9,
+                            "numpy ({mode}) and Rust RK4 disagree by {diff}"
+                        );
+                        let cpu_ratio =
+                            s_cpu.map_or("-".to_string(), |c| format!("{:.1}x", c / r_cpu));
+                        println!(
+                            "         numpy {mode:>9}: wall {r:.3e} cpu {r_cpu:.3e} (agrees to {diff:.1e} after 20 steps); Rust serial / numpy: wall {:.1}x, cpu {cpu_ratio}",
+                            s / r
+                        );
+                    }
+                    Err(e) => println!("   numpy ({mode}) run failed: {e}"),
+                }
             }
-            None => println!(
-                "   {name:>5} n = {n:>8}: serial wall {s:.3e} cpu {cpu}  rayon wall {p:.3e}"
-            ),
         }
     }
     if py.is_none() {
