@@ -21,7 +21,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use clap::CommandFactory;
+mod common;
 
 /// The values every option is given.
 const HOSTILE: &[&str] = &[
@@ -192,30 +192,9 @@ fn baseline(leaf: &str) -> Option<Vec<String>> {
     Some(v.iter().map(|a| a.replace("@ROOT", ROOT)).collect())
 }
 
-fn leaves(cmd: &clap::Command, path: String, out: &mut Vec<(String, clap::Command)>) {
-    let subs: Vec<_> = cmd
-        .get_subcommands()
-        .filter(|s| s.get_name() != "help")
-        .collect();
-    if subs.is_empty() {
-        out.push((path.clone(), cmd.clone()));
-    }
-    for s in subs {
-        let p = if path.is_empty() {
-            s.get_name().to_string()
-        } else {
-            format!("{path} {}", s.get_name())
-        };
-        leaves(s, p, out);
-    }
-}
-
 /// Every leaf with the long names of its options that take a value.
 fn valued_options() -> Vec<(String, Vec<String>)> {
-    let mut cmd = shoal::cli::Cli::command();
-    cmd.build();
-    let mut all = Vec::new();
-    leaves(&cmd, String::new(), &mut all);
+    let all = common::leaves();
     all.into_iter()
         .map(|(path, leaf)| {
             let opts = leaf

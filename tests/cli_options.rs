@@ -12,7 +12,7 @@ use std::path::Path;
 use std::process::Command;
 use std::time::Instant;
 
-use clap::CommandFactory;
+mod common;
 
 /// The commands this table covers (the others have their own).
 const OWNED: &[&str] = &[
@@ -470,30 +470,9 @@ const TABLE: &[(&str, &str, How)] = &[
     ("tune", "quiet", Skip(PROGRESS)),
 ];
 
-fn leaves(cmd: &clap::Command, path: String, out: &mut Vec<(String, clap::Command)>) {
-    let subs: Vec<_> = cmd
-        .get_subcommands()
-        .filter(|s| s.get_name() != "help")
-        .collect();
-    if subs.is_empty() {
-        out.push((path.clone(), cmd.clone()));
-    }
-    for s in subs {
-        let p = if path.is_empty() {
-            s.get_name().to_string()
-        } else {
-            format!("{path} {}", s.get_name())
-        };
-        leaves(s, p, out);
-    }
-}
-
 /// The owned leaves and their options (not `--help`, not positionals).
 fn options() -> Vec<(String, String)> {
-    let mut cmd = shoal::cli::Cli::command();
-    cmd.build();
-    let mut all = Vec::new();
-    leaves(&cmd, String::new(), &mut all);
+    let all = common::leaves();
     let mut out = Vec::new();
     for (path, leaf) in all {
         if !OWNED.contains(&path.split(' ').next().unwrap_or("")) {
