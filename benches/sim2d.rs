@@ -1,6 +1,7 @@
 //! Benchmarks of shoal-sim2d: real-time factor (simulated s per wall s) for
-//! 1, 5 and 14 fish swimming in the tank, the 5-fish obstacle scenario, and
-//! the cost of the hydrodynamic force model per fish-step.
+//! 1, 5 and 14 fish swimming in the tank, the 5-fish obstacle scenario, the
+//! scaling from 1 to 50 fish (issue 16, item 3) and the cost of the
+//! hydrodynamic force model per fish-step.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -50,6 +51,39 @@ fn rtf(n: usize, dt: f64, seconds: f64) -> f64 {
     seconds / t0.elapsed().as_secs_f64()
 }
 
+/// A tank with `n` <= 50 fish on a grid of 5 columns x 10 rows (0.55 x
+/// 0.2 m apart; the layout of `crates/sim2d/examples/scaling.rs`), each
+/// commanded on board (no radio).
+fn grid_tank(n: usize, dt: f64) -> (World, Vec<Pilot>) {
+    let mut w = World::new(dt).unwrap();
+    w.add_tank(&TankParams::default()).unwrap();
+    let mut pilots = Vec::with_capacity(n);
+    for i in 0..n {
+        let pose = Pose2 {
+            x: 0.35 + 0.55 * (i / 10) as f64,
+            y: 0.1 + 0.2 * (i % 10) as f64,
+            heading: 0.0,
+        };
+        w.add_fish(FishParams::default(), pose).unwrap();
+        let mut p = Pilot::new(default_speed_table().unwrap(), dt).unwrap();
+        p.command(1.5, 0.3).unwrap();
+        pilots.push(p);
+    }
+    (w, pilots)
+}
+
+/// Real-time factor of `n` grid fish (dt = 2 ms) over `seconds`.
+fn grid_rtf(n: usize, seconds: f64) -> f64 {
+    let dt = 2e-3;
+    let (mut w, mut pilots) = grid_tank(n, dt);
+    let steps = (seconds / dt) as u64;
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        step(&mut w, &mut pilots);
+    }
+    seconds / t0.elapsed().as_secs_f64()
+}
+
 fn obstacle_rtf() -> f64 {
     let cfg = ObstacleScenario {
         number: 1,
@@ -78,6 +112,13 @@ fn bench(c: &mut Criterion) {
         "real-time factor, 5-fish obstacle scenario (dt = 2 ms): {:.1}",
         obstacle_rtf()
     );
+    for n in [1usize, 2, 5, 10, 14, 20, 30, 40, 50] {
+        let r = grid_rtf(n, 2.0);
+        println!(
+            "scaling, {n} fish on the grid, dt = 2 ms: real-time factor {r:.1}, {:.1} fish-s per wall s",
+            r * n as f64
+        );
+    }
     for n in [1usize, 5] {
         let (mut w, mut pilots) = tank_with(n, 1e-3);
         for _ in 0..200 {

@@ -4,6 +4,7 @@ Submodules:
 
 - :mod:`shoal.control` -- the host's controllers over camera frames, scenario files (sections 2.2, 3.3, 4.3, 6.3).
 - :mod:`shoal.cpg` -- central pattern generators, the transition layer and APSO (thesis ch. 3).
+- :mod:`shoal.distributed` -- the sweeps and tuning on a Dask cluster, stored and resumable (needs dask, pyarrow, tqdm).
 - :mod:`shoal.fish` -- the on-board program of one fish: link bytes in, servo angles out.
 - :mod:`shoal.formation` -- antiphase synchronization of fish formations (ch. 4).
 - :mod:`shoal.games` -- evolutionary games (ch. 5 water polo, ch. 6 obstacle removal).
@@ -15,6 +16,7 @@ The native extension is :mod:`shoal._shoal`; use the submodules above.
 
 from . import _shoal, cpg
 from . import control
+from . import distributed
 from . import fish
 from . import formation
 from . import games
@@ -32,6 +34,7 @@ __all__ = [
     "ShoalError",
     "control",
     "cpg",
+    "distributed",
     "fish",
     "formation",
     "games",

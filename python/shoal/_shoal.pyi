@@ -5,7 +5,7 @@ __version__: str
 # Records returned by the native functions are TypedDicts: they exist for
 # type checkers only (`@type_check_only`; at run time they are plain dicts),
 # import them under `if TYPE_CHECKING:`.
-from typing import Callable, Dict, List, Optional, Sequence, Tuple, Union, type_check_only
+from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Union, type_check_only
 
 import numpy as np
 import numpy.typing as npt
@@ -284,6 +284,37 @@ def formation_monte_carlo(
     omega: Optional[float] = None,
     gamma: Optional[float] = None,
 ) -> MonteCarloResult: ...
+def formation_monte_carlo_check(
+    graph: PhaseGraph,
+    runs: int,
+    *,
+    seed: Optional[int] = None,
+    t_end: Optional[float] = None,
+    dt: Optional[float] = None,
+    tol: Optional[float] = None,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
+) -> None: ...
+def formation_monte_carlo_unit(
+    graph: PhaseGraph,
+    runs: int,
+    start: int,
+    end: int,
+    *,
+    seed: Optional[int] = None,
+    t_end: Optional[float] = None,
+    dt: Optional[float] = None,
+    tol: Optional[float] = None,
+    omega: Optional[float] = None,
+    gamma: Optional[float] = None,
+) -> Tuple[npt.NDArray[np.float64], List[Optional[float]]]: ...
+def formation_monte_carlo_reduce(
+    runs: int,
+    final_errors: List[float],
+    sync_times: List[Optional[float]],
+    *,
+    tol: Optional[float] = None,
+) -> MonteCarloResult: ...
 def formation_channel(
     graph: PhaseGraph,
     theta0: npt.NDArray[np.float64],
@@ -375,6 +406,7 @@ GAMES_TFT: Tuple[float, float, float]
 GAMES_STFT: Tuple[float, float, float]
 GAMES_THESIS_ETAS: List[float]
 GAMES_EQUILIBRIA_K: float
+GAMES_FERMI_RUNS: int
 
 def games_snowdrift(
     b: Optional[float] = None, c: Optional[float] = None, k: Optional[float] = None
@@ -582,6 +614,113 @@ def obstacle_sweep(
     seed: int = 0,
     beta: float = ...,
     threads: Optional[int] = None,
+) -> ObstacleSweepRecord: ...
+def games_fermi_check(
+    strategies: str,
+    etas: List[float],
+    *,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    runs: Optional[int] = None,
+    seed: Optional[int] = None,
+    population: Optional[int] = None,
+    beta: Optional[float] = None,
+    k0: Optional[float] = None,
+    k_min: Optional[float] = None,
+    k_max: Optional[float] = None,
+    max_games: Optional[int] = None,
+    fixed_games: Optional[int] = None,
+) -> None: ...
+def games_fermi_unit(
+    strategies: str,
+    etas: List[float],
+    point: int,
+    runs: int,
+    start: int,
+    end: int,
+    *,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    seed: Optional[int] = None,
+    population: Optional[int] = None,
+    beta: Optional[float] = None,
+    k0: Optional[float] = None,
+    k_min: Optional[float] = None,
+    k_max: Optional[float] = None,
+    max_games: Optional[int] = None,
+    fixed_games: Optional[int] = None,
+) -> FermiUnitRecord: ...
+@type_check_only
+class FermiUnitRecord(TypedDict):
+    counts: npt.NDArray[np.uint32]
+    k: npt.NDArray[np.float64]
+    games: npt.NDArray[np.uint64]
+    absorbed: List[bool]
+
+def games_fermi_reduce(
+    strategies: str,
+    etas: List[float],
+    runs: int,
+    counts: List[List[int]],
+    k: List[float],
+    games: List[int],
+    absorbed: List[bool],
+    *,
+    b: Optional[float] = None,
+    c: Optional[float] = None,
+    m: Optional[int] = None,
+    population: Optional[int] = None,
+    beta: Optional[float] = None,
+    k0: Optional[float] = None,
+    k_min: Optional[float] = None,
+    k_max: Optional[float] = None,
+    max_games: Optional[int] = None,
+    fixed_games: Optional[int] = None,
+) -> FermiRecord: ...
+def obstacle_sweep_check(
+    ns: List[int],
+    lambdas: List[float],
+    threshold_fracs: List[float],
+    tasks: int,
+    runs: int,
+    *,
+    beta: float = ...,
+) -> int: ...
+def obstacle_sweep_unit(
+    ns: List[int],
+    lambdas: List[float],
+    threshold_fracs: List[float],
+    tasks: int,
+    runs: int,
+    point: int,
+    start: int,
+    end: int,
+    *,
+    seed: int = 0,
+    beta: float = ...,
+) -> ObstacleUnitRecord: ...
+@type_check_only
+class ObstacleUnitRecord(TypedDict):
+    tasks: npt.NDArray[np.uint64]
+    n_c: npt.NDArray[np.float64]
+    n_b: npt.NDArray[np.float64]
+    success_rate: npt.NDArray[np.float64]
+    mean_s: npt.NDArray[np.float64]
+
+def obstacle_sweep_reduce(
+    ns: List[int],
+    lambdas: List[float],
+    threshold_fracs: List[float],
+    tasks: int,
+    runs: int,
+    summaries: Mapping[str, List[float]],
+    *,
+    seed: int = 0,
+    beta: float = ...,
+    wall_seconds: float = 0.0,
+    threads: int = 0,
 ) -> ObstacleSweepRecord: ...
 def obstacle_fit(
     n_c: List[float], rates: List[float], beta: float = ..., label: str = ...
@@ -791,8 +930,52 @@ class SimRunRecord(TypedDict):
     phase_differences: npt.NDArray[np.float64]
 
 def sim_run(
-    toml: str, file: str = "<string>", mcap: Optional[str] = None, png: Optional[str] = None
+    toml: str,
+    file: str = "<string>",
+    mcap: Optional[str] = None,
+    png: Optional[str] = None,
+    seed: Optional[int] = None,
 ) -> SimRunRecord: ...
+def sim_check(toml: str, file: str = "<string>") -> None: ...
+@type_check_only
+class TunedRow(TypedDict):
+    freq: float
+    amplitudes: List[float]
+    biases: List[float]
+    speed: float
+    history: List[float]
+
+def sim_tune(
+    *,
+    freqs: Optional[List[float]] = None,
+    particles: Optional[int] = None,
+    iterations: Optional[int] = None,
+    duration: Optional[float] = None,
+    seed: Optional[int] = None,
+    servo_tracking: Optional[float] = None,
+    servo_limit_freq: Optional[float] = None,
+) -> List[TunedRow]: ...
+def sim_gait_speeds(
+    freq: float, positions: List[List[float]], duration: float, settle: float, dt: float
+) -> List[float]: ...
+@final
+class SimTune:
+    def __new__(
+        cls,
+        *,
+        freqs: Optional[List[float]] = None,
+        particles: Optional[int] = None,
+        iterations: Optional[int] = None,
+        duration: Optional[float] = None,
+        seed: Optional[int] = None,
+        servo_tracking: Optional[float] = None,
+        servo_limit_freq: Optional[float] = None,
+    ) -> SimTune: ...
+    def evaluation(self) -> Tuple[float, float, float]: ...
+    def pending(self) -> List[Tuple[int, int, float, List[List[float]]]]: ...
+    def tell(self, k: int, speeds: List[float]) -> None: ...
+    def rows(self) -> List[TunedRow]: ...
+
 def sim_measure(
     freq: float,
     offset: Optional[float] = None,

@@ -208,10 +208,41 @@ def monte_carlo(
     tol: Optional[float] = None,
     omega: Optional[float] = None,
     gamma: Optional[float] = None,
+    *,
+    client: Optional[Any] = None,
+    store: Optional[str] = None,
+    unit_runs: Optional[int] = None,
+    threads: Optional[int] = None,
+    progress: bool = True,
 ) -> MonteCarloResult:
     """Fraction of random initial phases that reach antiphase (Theorem 4.2.5).
     Settings left at None keep the native defaults: seed 1, t_end 150 s,
-    dt 0.02 s, tol 1e-6, omega 0, gamma 1."""
+    dt 0.02 s, tol 1e-6, omega 0, gamma 1.
+
+    With ``client`` (a ``dask.distributed.Client``) or ``store`` (a
+    directory), the runs go in units of ``unit_runs`` to the cluster (or to
+    ``threads`` threads here), stored and resumable
+    (:func:`shoal.distributed.monte_carlo`, same bits)."""
+    if client is not None or store is not None:
+        from .distributed import monte_carlo as distributed_monte_carlo
+
+        return distributed_monte_carlo(
+            _graph(target),
+            runs,
+            seed=seed,
+            t_end=t_end,
+            dt=dt,
+            tol=tol,
+            omega=omega,
+            gamma=gamma,
+            client=client,
+            store=store,
+            unit_runs=unit_runs,
+            threads=threads,
+            progress=progress,
+        )
+    if unit_runs is not None or threads is not None:
+        raise ParameterError("unit_runs and threads need a client or a store (they size a distributed run)")
     return _shoal.formation_monte_carlo(
         _graph(target), int(runs), seed=seed, t_end=t_end, dt=dt, tol=tol, omega=omega, gamma=gamma
     )

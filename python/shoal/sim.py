@@ -13,16 +13,19 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, List, Optional, Sequence, Tuple, TypedDict
+from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple, TypedDict
 
 import numpy as np
 
 from . import _shoal
+from .errors import ParameterError
 
 if TYPE_CHECKING:
-    from ._shoal import JsonObject
+    from ._shoal import JsonObject, TunedRow
 
 __all__ = [
+    "batch",
+    "tune",
     "Measurement",
     "SimResult",
     "default_scenario",
@@ -164,17 +167,24 @@ def load(path: str) -> str:
         return f.read()
 
 
-def run(scenario: str, mcap: Optional[str] = None, png: Optional[str] = None) -> SimResult:
+def _scenario_text(scenario: str) -> Tuple[str, str]:
+    """(TOML text, file name for messages) of TOML text or a ``.toml`` path."""
+    if scenario.endswith(".toml") and os.path.exists(scenario):
+        return load(scenario), scenario
+    return scenario, "<string>"
+
+
+def run(
+    scenario: str, mcap: Optional[str] = None, png: Optional[str] = None, seed: Optional[int] = None
+) -> SimResult:
     """Runs a scenario: TOML text, or the path of a ``.toml`` file.
 
     Unknown keys and bad values raise :class:`shoal.errors.ParseError` naming
-    the line. ``mcap``/``png`` write the log and the render.
+    the line. ``mcap``/``png`` write the log and the render; ``seed``
+    replaces the scenario's ``seed``.
     """
-    file = "<string>"
-    if scenario.endswith(".toml") and os.path.exists(scenario):
-        file = scenario
-        scenario = load(scenario)
-    d = _shoal.sim_run(scenario, file, mcap, png)
+    scenario, file = _scenario_text(scenario)
+    d = _shoal.sim_run(scenario, file, mcap, png, seed)
     return SimResult(
         summary=d["summary"],
         t=d["t"], pose=d["pose"], com=d["com"], joints=d["joints"],
@@ -184,6 +194,63 @@ def run(scenario: str, mcap: Optional[str] = None, png: Optional[str] = None) ->
         pairs=d["pairs"], antiphase_error=d["antiphase_error"],
         phase_differences=d["phase_differences"],
     )
+
+
+def batch(
+    scenarios: Sequence[str],
+    seeds: Sequence[int],
+    *,
+    client: Optional[Any] = None,
+    store: Optional[str] = None,
+    threads: Optional[int] = None,
+    progress: bool = True,
+) -> List[List["JsonObject"]]:
+    """Summaries of every scenario run with every seed: ``out[i][j]`` is
+    ``run(scenarios[i], seed=seeds[j]).summary`` (e.g. the simulated Table
+    6.3 over many seeds). Runs on a Dask ``client``'s workers, or on
+    ``threads`` threads here; with ``store``, stored per run and resumable
+    (:func:`shoal.distributed.sim_batch`)."""
+    from .distributed import sim_batch
+
+    return sim_batch(scenarios, seeds, client=client, store=store, threads=threads, progress=progress)
+
+
+def tune(
+    freqs: Optional[Sequence[float]] = None,
+    particles: Optional[int] = None,
+    iterations: Optional[int] = None,
+    duration: Optional[float] = None,
+    seed: Optional[int] = None,
+    servo_tracking: Optional[float] = None,
+    servo_limit_freq: Optional[float] = None,
+    *,
+    client: Optional[Any] = None,
+    store: Optional[str] = None,
+    threads: Optional[int] = None,
+    progress: bool = True,
+) -> List["TunedRow"]:
+    """APSO gait tuning on the simulator (section 3.2), as ``shoal tune``:
+    one row per frequency (``freq``, ``amplitudes`` R1-R3, ``biases``
+    phi12, phi13, the best ``speed`` m/s and its ``history`` per
+    iteration). Settings left at None keep ``shoal tune``'s: 0.5 to 3.0 Hz
+    in 0.25 steps, 10 particles, 12 iterations, 8 s per evaluation (half
+    settling), seed 1, servo limit 0.85 at 2.5 Hz.
+
+    With ``client`` (a ``dask.distributed.Client``) or ``store``, every
+    particle evaluation is a unit run on the cluster (or on ``threads``
+    threads here), stored and resumable (:func:`shoal.distributed.tune`,
+    same bits). Without either, one native call (parallel over the
+    frequencies)."""
+    freq_list = None if freqs is None else [float(f) for f in freqs]
+    if client is not None or store is not None:
+        from .distributed import tune as distributed_tune
+
+        return distributed_tune(freq_list, particles, iterations, duration, seed, servo_tracking,
+                                servo_limit_freq, client=client, store=store, threads=threads, progress=progress)
+    if threads is not None:
+        raise ParameterError("threads needs a client or a store (it sizes the pool of a distributed tune)")
+    return _shoal.sim_tune(freqs=freq_list, particles=particles, iterations=iterations, duration=duration,
+                           seed=seed, servo_tracking=servo_tracking, servo_limit_freq=servo_limit_freq)
 
 
 class Measurement(TypedDict):

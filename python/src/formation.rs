@@ -6,6 +6,8 @@
 //! are 1-based (section 4.2.2); array positions (phases, adjacency rows)
 //! are 0-based indices.
 
+use std::sync::atomic::AtomicBool;
+
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -509,25 +511,145 @@ fn formation_monte_carlo<'py>(
         gamma.unwrap_or(GAMMA),
     )
     .map_err(err)?;
-    let o = MonteCarloOptions {
-        runs,
-        seed: seed.unwrap_or(SEED),
-        t_end: t_end.unwrap_or(MONTE_CARLO_T_END),
-        dt: dt.unwrap_or(MONTE_CARLO_DT),
-        tol: tol.unwrap_or(MONTE_CARLO_TOL),
-        parallel: true,
-    };
+    let o = monte_carlo_options(runs, seed, t_end, dt, tol, true);
     let r = interrupt::run(py, |cancel| {
         analysis::monte_carlo_cancellable(&model, &o, cancel)
     })?
     .map_err(err)?
     .ok_or_else(interrupt::cancelled)?;
+    monte_carlo_dict(py, r)
+}
+
+/// The Monte Carlo options with the defaults of `formation_monte_carlo`.
+fn monte_carlo_options(
+    runs: usize,
+    seed: Option<u64>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+    tol: Option<f64>,
+    parallel: bool,
+) -> MonteCarloOptions {
+    MonteCarloOptions {
+        runs,
+        seed: seed.unwrap_or(SEED),
+        t_end: t_end.unwrap_or(MONTE_CARLO_T_END),
+        dt: dt.unwrap_or(MONTE_CARLO_DT),
+        tol: tol.unwrap_or(MONTE_CARLO_TOL),
+        parallel,
+    }
+}
+
+fn monte_carlo_dict(py: Python<'_>, r: analysis::MonteCarloResult) -> PyResult<Bound<'_, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("converged", r.converged)?;
     d.set_item("fraction", r.fraction)?;
     d.set_item("final_errors", PyArray1::from_vec(py, r.final_errors))?;
     d.set_item("sync_times", r.sync_times)?;
     Ok(d)
+}
+
+/// Checks the graph and the settings of `formation_monte_carlo` (as it
+/// does, before any run) without running it.
+#[pyfunction]
+#[pyo3(signature = (graph, runs, *, seed=None, t_end=None, dt=None, tol=None, omega=None, gamma=None))]
+#[allow(clippy::too_many_arguments)]
+fn formation_monte_carlo_check(
+    graph: &PhaseGraph,
+    runs: usize,
+    seed: Option<u64>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+    tol: Option<f64>,
+    omega: Option<f64>,
+    gamma: Option<f64>,
+) -> PyResult<()> {
+    PhaseModel::new(
+        graph.inner.clone(),
+        omega.unwrap_or(OMEGA),
+        gamma.unwrap_or(GAMMA),
+    )
+    .map_err(err)?;
+    monte_carlo_options(runs, seed, t_end, dt, tol, false)
+        .validate()
+        .map_err(err)
+}
+
+/// A Monte Carlo unit's `(final_errors, sync_times)`.
+type UnitOutcomes<'py> = (Bound<'py, PyArray1<f64>>, Vec<Option<f64>>);
+
+/// One unit of a distributed Monte Carlo: runs `start..end` of
+/// `formation_monte_carlo` with the same settings (run r from the stream
+/// (seed, 0, r)), serial, GIL released: `(final_errors, sync_times)`.
+#[pyfunction]
+#[pyo3(signature = (graph, runs, start, end, *, seed=None, t_end=None, dt=None, tol=None, omega=None, gamma=None))]
+#[allow(clippy::too_many_arguments)]
+fn formation_monte_carlo_unit<'py>(
+    py: Python<'py>,
+    graph: &PhaseGraph,
+    runs: usize,
+    start: usize,
+    end: usize,
+    seed: Option<u64>,
+    t_end: Option<f64>,
+    dt: Option<f64>,
+    tol: Option<f64>,
+    omega: Option<f64>,
+    gamma: Option<f64>,
+) -> PyResult<UnitOutcomes<'py>> {
+    let model = PhaseModel::new(
+        graph.inner.clone(),
+        omega.unwrap_or(OMEGA),
+        gamma.unwrap_or(GAMMA),
+    )
+    .map_err(err)?;
+    let o = monte_carlo_options(runs, seed, t_end, dt, tol, false);
+    if start >= end {
+        return Err(errors::parameter(format!(
+            "runs {start}..{end} must be a non-empty range"
+        )));
+    }
+    let never = AtomicBool::new(false);
+    let out = py
+        .detach(|| analysis::monte_carlo_runs(&model, &o, start..end, &never))
+        .map_err(err)?
+        .unwrap_or_default();
+    Ok((
+        PyArray1::from_vec(py, out.iter().map(|r| r.final_error).collect()),
+        out.iter().map(|r| r.sync_time).collect(),
+    ))
+}
+
+/// Reduces the outcomes of all runs (in run order, as the units returned
+/// them) to the dict of `formation_monte_carlo`, with the same tolerance.
+#[pyfunction]
+#[pyo3(signature = (runs, final_errors, sync_times, *, tol=None))]
+fn formation_monte_carlo_reduce<'py>(
+    py: Python<'py>,
+    runs: usize,
+    final_errors: Vec<f64>,
+    sync_times: Vec<Option<f64>>,
+    tol: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let o = monte_carlo_options(runs, None, None, None, tol, false);
+    if final_errors.len() != sync_times.len() {
+        return Err(errors::parameter(format!(
+            "final_errors has {} entries, sync_times {}",
+            final_errors.len(),
+            sync_times.len()
+        )));
+    }
+    let outcomes: Vec<analysis::RunOutcome> = final_errors
+        .iter()
+        .zip(&sync_times)
+        .map(|(&final_error, &sync_time)| analysis::RunOutcome {
+            final_error,
+            sync_time,
+        })
+        .collect();
+    monte_carlo_dict(
+        py,
+        analysis::monte_carlo_reduce(&o, &outcomes).map_err(err)?,
+    )
 }
 
 /// Coupling through a radio channel (rate, delay, quantization): dict with
@@ -659,6 +781,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(formation_order, m)?)?;
     m.add_function(wrap_pyfunction!(formation_jacobian, m)?)?;
     m.add_function(wrap_pyfunction!(formation_monte_carlo, m)?)?;
+    m.add_function(wrap_pyfunction!(formation_monte_carlo_unit, m)?)?;
+    m.add_function(wrap_pyfunction!(formation_monte_carlo_check, m)?)?;
+    m.add_function(wrap_pyfunction!(formation_monte_carlo_reduce, m)?)?;
     m.add_function(wrap_pyfunction!(formation_channel, m)?)?;
     m.add_function(wrap_pyfunction!(formation_coupled_cpgs, m)?)?;
     Ok(())

@@ -346,12 +346,43 @@ fn games_fermi_sweep<'py>(
     fixed_games: Option<u64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = stage(strategies, b, c, m)?;
-    if etas.is_empty() {
-        return Err(errors::parameter("etas must not be empty"));
-    }
+    let base = fermi_base(
+        &etas,
+        population,
+        beta,
+        k0,
+        k_min,
+        k_max,
+        max_games,
+        fixed_games,
+    )?;
     let (runs, seed) = (runs.unwrap_or(FERMI_RUNS), seed.unwrap_or(FERMI_SEED));
-    let t = FermiParams::thesis(etas[0]);
-    let base = FermiParams {
+    // Waits on a channel (crate::interrupt), so a short sweep returns as
+    // soon as it is done; Ctrl-C is polled every 20 ms meanwhile.
+    let result: Result<Vec<FermiPoint>, GamesError> = crate::interrupt::run(py, |cancel| {
+        fermi::fermi_sweep(&g, &base, &etas, runs, seed, None, Some(cancel))
+    })?;
+    fermi_dict(py, &result.map_err(err)?)
+}
+
+/// The base parameters of a Fermi sweep: `FermiParams::thesis` with the
+/// given values replaced (`fixed_games` wins over `max_games`).
+#[allow(clippy::too_many_arguments)]
+fn fermi_base(
+    etas: &[f64],
+    population: Option<usize>,
+    beta: Option<f64>,
+    k0: Option<f64>,
+    k_min: Option<f64>,
+    k_max: Option<f64>,
+    max_games: Option<u64>,
+    fixed_games: Option<u64>,
+) -> PyResult<FermiParams> {
+    let Some(&eta0) = etas.first() else {
+        return Err(errors::parameter("etas must not be empty"));
+    };
+    let t = FermiParams::thesis(eta0);
+    Ok(FermiParams {
         population: population.unwrap_or(t.population),
         beta: beta.unwrap_or(t.beta),
         k0: k0.unwrap_or(t.k0),
@@ -363,13 +394,11 @@ fn games_fermi_sweep<'py>(
             (None, None) => t.run_length,
         },
         ..t
-    };
-    // Waits on a channel (crate::interrupt), so a short sweep returns as
-    // soon as it is done; Ctrl-C is polled every 20 ms meanwhile.
-    let result: Result<Vec<FermiPoint>, GamesError> = crate::interrupt::run(py, |cancel| {
-        fermi::fermi_sweep(&g, &base, &etas, runs, seed, None, Some(cancel))
-    })?;
-    let pts = result.map_err(err)?;
+    })
+}
+
+/// The dict of `games_fermi_sweep` (and of `games_fermi_reduce`).
+fn fermi_dict<'py>(py: Python<'py>, pts: &[FermiPoint]) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let col = |f: &dyn Fn(&FermiPoint) -> f64| -> Vec<f64> { pts.iter().map(f).collect() };
     d.set_item("eta", PyArray1::from_vec(py, col(&|p| p.eta)))?;
@@ -387,6 +416,199 @@ fn games_fermi_sweep<'py>(
     Ok(d)
 }
 
+/// Checks a Fermi sweep's settings as `games_fermi_sweep` does, without
+/// running it.
+#[pyfunction]
+#[pyo3(signature = (strategies, etas, *, b=None, c=None, m=None, runs=None, seed=None, population=None, beta=None, k0=None, k_min=None, k_max=None, max_games=None, fixed_games=None))]
+#[allow(clippy::too_many_arguments)]
+fn games_fermi_check(
+    strategies: &str,
+    etas: Vec<f64>,
+    b: Option<f64>,
+    c: Option<f64>,
+    m: Option<u32>,
+    runs: Option<u64>,
+    seed: Option<u64>,
+    population: Option<usize>,
+    beta: Option<f64>,
+    k0: Option<f64>,
+    k_min: Option<f64>,
+    k_max: Option<f64>,
+    max_games: Option<u64>,
+    fixed_games: Option<u64>,
+) -> PyResult<()> {
+    let _ = seed;
+    let g = stage(strategies, b, c, m)?;
+    let base = fermi_base(
+        &etas,
+        population,
+        beta,
+        k0,
+        k_min,
+        k_max,
+        max_games,
+        fixed_games,
+    )?;
+    fermi::fermi_setup(&g, &base, &etas, runs.unwrap_or(FERMI_RUNS)).map_err(err)?;
+    Ok(())
+}
+
+/// One unit of a distributed Fermi sweep: runs `start..end` of eta number
+/// `point` (run r seeded by (seed, point, r) as in `games_fermi_sweep`),
+/// serial, GIL released. Dict of `counts` (runs x strategies, uint32), `k`,
+/// `games` (uint64), `absorbed` (bool), one row per run in run order.
+#[pyfunction]
+#[pyo3(signature = (strategies, etas, point, runs, start, end, *, b=None, c=None, m=None, seed=None, population=None, beta=None, k0=None, k_min=None, k_max=None, max_games=None, fixed_games=None))]
+#[allow(clippy::too_many_arguments)]
+fn games_fermi_unit<'py>(
+    py: Python<'py>,
+    strategies: &str,
+    etas: Vec<f64>,
+    point: usize,
+    runs: u64,
+    start: u64,
+    end: u64,
+    b: Option<f64>,
+    c: Option<f64>,
+    m: Option<u32>,
+    seed: Option<u64>,
+    population: Option<usize>,
+    beta: Option<f64>,
+    k0: Option<f64>,
+    k_min: Option<f64>,
+    k_max: Option<f64>,
+    max_games: Option<u64>,
+    fixed_games: Option<u64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let g = stage(strategies, b, c, m)?;
+    let base = fermi_base(
+        &etas,
+        population,
+        beta,
+        k0,
+        k_min,
+        k_max,
+        max_games,
+        fixed_games,
+    )?;
+    let (params, init) = fermi::fermi_setup(&g, &base, &etas, runs).map_err(err)?;
+    let Some(p) = params.get(point) else {
+        return Err(errors::parameter(format!(
+            "point = {point}: there are {} etas",
+            params.len()
+        )));
+    };
+    if start >= end || end > runs {
+        return Err(errors::parameter(format!(
+            "runs {start}..{end} must be a non-empty range within 0..{runs}"
+        )));
+    }
+    let seed = seed.unwrap_or(FERMI_SEED);
+    let outs = py
+        .detach(|| {
+            (start..end)
+                .map(|r| fermi::fermi_run(&g, p, &init, seed, point as u64, r))
+                .collect::<Result<Vec<_>, _>>()
+        })
+        .map_err(err)?;
+    let ns = init.len();
+    let counts: Vec<u32> = outs.iter().flat_map(|o| o.counts.iter().copied()).collect();
+    let d = PyDict::new(py);
+    d.set_item(
+        "counts",
+        PyArray1::from_vec(py, counts).reshape([outs.len(), ns])?,
+    )?;
+    d.set_item(
+        "k",
+        PyArray1::from_vec(py, outs.iter().map(|o| o.k).collect()),
+    )?;
+    d.set_item(
+        "games",
+        PyArray1::from_vec(py, outs.iter().map(|o| o.games).collect()),
+    )?;
+    d.set_item(
+        "absorbed",
+        outs.iter().map(|o| o.absorbed).collect::<Vec<bool>>(),
+    )?;
+    Ok(d)
+}
+
+/// Reduces the outcomes of every run of a Fermi sweep (eta by eta, runs
+/// `0..runs` in order, as `games_fermi_unit` returns them, concatenated:
+/// `counts` a list of per-run lists) to the dict of `games_fermi_sweep`:
+/// the same sums in the same order, so the same bits.
+#[pyfunction]
+#[pyo3(signature = (strategies, etas, runs, counts, k, games, absorbed, *, b=None, c=None, m=None, population=None, beta=None, k0=None, k_min=None, k_max=None, max_games=None, fixed_games=None))]
+#[allow(clippy::too_many_arguments)]
+fn games_fermi_reduce<'py>(
+    py: Python<'py>,
+    strategies: &str,
+    etas: Vec<f64>,
+    runs: u64,
+    counts: Vec<Vec<u32>>,
+    k: Vec<f64>,
+    games: Vec<u64>,
+    absorbed: Vec<bool>,
+    b: Option<f64>,
+    c: Option<f64>,
+    m: Option<u32>,
+    population: Option<usize>,
+    beta: Option<f64>,
+    k0: Option<f64>,
+    k_min: Option<f64>,
+    k_max: Option<f64>,
+    max_games: Option<u64>,
+    fixed_games: Option<u64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let g = stage(strategies, b, c, m)?;
+    let base = fermi_base(
+        &etas,
+        population,
+        beta,
+        k0,
+        k_min,
+        k_max,
+        max_games,
+        fixed_games,
+    )?;
+    let (params, init) = fermi::fermi_setup(&g, &base, &etas, runs).map_err(err)?;
+    let total = params.len() * runs as usize;
+    for (name, len) in [
+        ("counts", counts.len()),
+        ("k", k.len()),
+        ("games", games.len()),
+        ("absorbed", absorbed.len()),
+    ] {
+        if len != total {
+            return Err(errors::parameter(format!(
+                "{name} has {len} entries, not etas x runs = {total}"
+            )));
+        }
+    }
+    let mut pts = Vec::with_capacity(params.len());
+    for (pt, p) in params.iter().enumerate() {
+        let mut tally = fermi::FermiTally::new(init.len());
+        for i in pt * runs as usize..(pt + 1) * runs as usize {
+            if counts[i].len() != init.len() {
+                return Err(errors::parameter(format!(
+                    "counts[{i}] has {} strategies, not {}",
+                    counts[i].len(),
+                    init.len()
+                )));
+            }
+            let o = fermi::RunOutcome {
+                counts: counts[i].clone(),
+                k: k[i],
+                games: games[i],
+                absorbed: absorbed[i],
+            };
+            tally.push(p, &o);
+        }
+        pts.push(tally.point(p));
+    }
+    fermi_dict(py, &pts)
+}
+
 /// Registers the chapter-5 names.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     use shoal_games::reactive::{ALLC, STFT, TFT};
@@ -395,12 +617,16 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("GAMES_STFT", (STFT.u, STFT.p, STFT.q))?;
     m.add("GAMES_THESIS_ETAS", fermi::thesis_etas().to_vec())?;
     m.add("GAMES_EQUILIBRIA_K", EQUILIBRIA_K)?;
+    m.add("GAMES_FERMI_RUNS", FERMI_RUNS)?;
     m.add_function(wrap_pyfunction!(games_snowdrift, m)?)?;
     m.add_function(wrap_pyfunction!(games_stage_matrix, m)?)?;
     m.add_function(wrap_pyfunction!(games_nash, m)?)?;
     m.add_function(wrap_pyfunction!(games_correlated, m)?)?;
     m.add_function(wrap_pyfunction!(games_is_correlated, m)?)?;
     m.add_function(wrap_pyfunction!(games_rest_points, m)?)?;
+    m.add_function(wrap_pyfunction!(games_fermi_check, m)?)?;
+    m.add_function(wrap_pyfunction!(games_fermi_unit, m)?)?;
+    m.add_function(wrap_pyfunction!(games_fermi_reduce, m)?)?;
     m.add_function(wrap_pyfunction!(games_replicator, m)?)?;
     m.add_function(wrap_pyfunction!(games_flow_grid, m)?)?;
     m.add_function(wrap_pyfunction!(games_table, m)?)?;

@@ -7,7 +7,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use shoal_games::GamesError;
 use shoal_games::limits;
-use shoal_games::obstacle::evolution::{Evolution, ThresholdSchedule, Trace};
+use shoal_games::obstacle::evolution::{Evolution, RunSummary, ThresholdSchedule, Trace};
 use shoal_games::obstacle::experiments::{self, Case, TABLE_6_3, TABLE_6_3_OBSTACLE_3};
 use shoal_games::obstacle::fit::TABLE_6_2;
 use shoal_games::obstacle::fit::{self, FitResult, SuccessTable};
@@ -218,6 +218,16 @@ fn obstacle_sweep<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let points = montecarlo::grid(&ns, &lambdas, &threshold_fracs, tasks, beta).map_err(err)?;
     let r = sweep_interruptible(py, &points, runs, seed, threads)?;
+    sweep_dict(py, &r, tasks, beta)
+}
+
+/// The dict of `obstacle_sweep` (and of `obstacle_sweep_reduce`).
+fn sweep_dict<'py>(
+    py: Python<'py>,
+    r: &SweepResult,
+    tasks: u64,
+    beta: f64,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let col = |f: &dyn Fn(&PointResult) -> f64| -> Vec<f64> { r.points.iter().map(f).collect() };
     d.set_item(
@@ -246,13 +256,159 @@ fn obstacle_sweep<'py>(
         )?;
     }
     d.set_item("tasks", tasks)?;
-    d.set_item("runs", runs)?;
-    d.set_item("seed", seed)?;
+    d.set_item("runs", r.runs)?;
+    d.set_item("seed", r.seed)?;
     d.set_item("beta", beta)?;
     d.set_item("total_tasks", r.total_tasks)?;
     d.set_item("wall_seconds", r.wall_seconds)?;
     d.set_item("threads", r.threads)?;
     Ok(d)
+}
+
+/// Checks a sweep's grid and sizes as `obstacle_sweep` does (points, runs,
+/// total tasks) without running it; returns the number of points.
+#[pyfunction]
+#[pyo3(signature = (ns, lambdas, threshold_fracs, tasks, runs, *, beta=task::THESIS_BETA))]
+fn obstacle_sweep_check(
+    ns: Vec<usize>,
+    lambdas: Vec<f64>,
+    threshold_fracs: Vec<f64>,
+    tasks: u64,
+    runs: u64,
+    beta: f64,
+) -> PyResult<usize> {
+    let points = montecarlo::grid(&ns, &lambdas, &threshold_fracs, tasks, beta).map_err(err)?;
+    montecarlo::check_sweep(&points, runs, None).map_err(err)?;
+    Ok(points.len())
+}
+
+/// The per-run summaries of one unit of a distributed sweep: runs
+/// `start..end` of point `point` of the grid, each from its own stream
+/// (seed, point, run) as in `obstacle_sweep`, serial, GIL released. Dict
+/// of arrays `tasks`, `n_c`, `n_b`, `success_rate`, `mean_s` (one entry
+/// per run, in run order).
+#[pyfunction]
+#[pyo3(signature = (ns, lambdas, threshold_fracs, tasks, runs, point, start, end, *, seed=0, beta=task::THESIS_BETA))]
+#[allow(clippy::too_many_arguments)]
+fn obstacle_sweep_unit<'py>(
+    py: Python<'py>,
+    ns: Vec<usize>,
+    lambdas: Vec<f64>,
+    threshold_fracs: Vec<f64>,
+    tasks: u64,
+    runs: u64,
+    point: u64,
+    start: u64,
+    end: u64,
+    seed: u64,
+    beta: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let points = montecarlo::grid(&ns, &lambdas, &threshold_fracs, tasks, beta).map_err(err)?;
+    montecarlo::check_sweep(&points, runs, Some(1)).map_err(err)?;
+    let Some(ev) = usize::try_from(point).ok().and_then(|p| points.get(p)) else {
+        return Err(errors::parameter(format!(
+            "point = {point} is not a point of the grid (it has {})",
+            points.len()
+        )));
+    };
+    if start >= end || end > runs {
+        return Err(errors::parameter(format!(
+            "runs {start}..{end} must be a non-empty range within 0..{runs}"
+        )));
+    }
+    let summaries = py.detach(|| {
+        (start..end)
+            .map(|r| montecarlo::run_unit(ev, seed, point, r))
+            .collect::<Vec<_>>()
+    });
+    let d = PyDict::new(py);
+    d.set_item(
+        "tasks",
+        PyArray1::from_vec(py, summaries.iter().map(|s| s.tasks).collect()),
+    )?;
+    let cols: [(&str, SummaryPick); 4] = [
+        ("n_c", |s| s.n_c),
+        ("n_b", |s| s.n_b),
+        ("success_rate", |s| s.success_rate),
+        ("mean_s", |s| s.mean_s),
+    ];
+    for (name, f) in cols {
+        d.set_item(
+            name,
+            PyArray1::from_vec(py, summaries.iter().map(f).collect()),
+        )?;
+    }
+    Ok(d)
+}
+
+/// Reduces the per-run summaries of a whole sweep (every point's runs
+/// `0..runs`, points in grid order, as `obstacle_sweep_unit` returns them)
+/// to the dict of `obstacle_sweep`: the same reduction in the same order,
+/// so the same bits. `wall_seconds` and `threads` are those given.
+#[pyfunction]
+#[pyo3(signature = (ns, lambdas, threshold_fracs, tasks, runs, summaries, *, seed=0, beta=task::THESIS_BETA, wall_seconds=0.0, threads=0))]
+#[allow(clippy::too_many_arguments)]
+fn obstacle_sweep_reduce<'py>(
+    py: Python<'py>,
+    ns: Vec<usize>,
+    lambdas: Vec<f64>,
+    threshold_fracs: Vec<f64>,
+    tasks: u64,
+    runs: u64,
+    summaries: Bound<'py, PyDict>,
+    seed: u64,
+    beta: f64,
+    wall_seconds: f64,
+    threads: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let points = montecarlo::grid(&ns, &lambdas, &threshold_fracs, tasks, beta).map_err(err)?;
+    montecarlo::check_sweep(&points, runs, None).map_err(err)?;
+    let total = points.len() * runs as usize;
+    let column = |name: &str| -> PyResult<Vec<f64>> {
+        let v: Vec<f64> = summaries
+            .get_item(name)?
+            .ok_or_else(|| errors::parameter(format!("summaries has no column {name:?}")))?
+            .extract()?;
+        if v.len() != total {
+            return Err(errors::parameter(format!(
+                "summaries[{name:?}] has {} entries, not points x runs = {total}",
+                v.len()
+            )));
+        }
+        Ok(v)
+    };
+    let (n_c, n_b, rate, mean_s) = (
+        column("n_c")?,
+        column("n_b")?,
+        column("success_rate")?,
+        column("mean_s")?,
+    );
+    let runs_us = runs as usize;
+    let points_out = points
+        .iter()
+        .enumerate()
+        .map(|(p, ev)| {
+            let rs: Vec<RunSummary> = (p * runs_us..(p + 1) * runs_us)
+                .map(|i| RunSummary {
+                    tasks: ev.tasks(),
+                    n_c: n_c[i],
+                    n_b: n_b[i],
+                    success_rate: rate[i],
+                    mean_s: mean_s[i],
+                })
+                .collect();
+            montecarlo::reduce_point(p as u64, ev, &rs)
+        })
+        .collect();
+    let r = SweepResult {
+        seed,
+        runs,
+        total_tasks: points.iter().map(|e| e.tasks()).sum::<u64>() * runs,
+        wall_seconds,
+        threads,
+        points: points_out,
+    };
+    sweep_dict(py, &r, tasks, beta)
 }
 
 fn fit_dict<'py>(py: Python<'py>, f: &FitResult) -> PyResult<Bound<'py, PyDict>> {
@@ -265,6 +421,9 @@ fn fit_dict<'py>(py: Python<'py>, f: &FitResult) -> PyResult<Bound<'py, PyDict>>
     d.set_item("rmse", f.rmse)?;
     Ok(d)
 }
+
+/// Picks one quantity out of a [`RunSummary`].
+type SummaryPick = fn(&RunSummary) -> f64;
 
 /// Picks one quantity out of a [`Quantities`].
 type Pick = fn(&Quantities) -> f64;
@@ -398,6 +557,9 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(obstacle_evolve, m)?)?;
     m.add_function(wrap_pyfunction!(obstacle_run, m)?)?;
     m.add_function(wrap_pyfunction!(obstacle_sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_sweep_unit, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_sweep_check, m)?)?;
+    m.add_function(wrap_pyfunction!(obstacle_sweep_reduce, m)?)?;
     m.add_function(wrap_pyfunction!(obstacle_fit, m)?)?;
     m.add_function(wrap_pyfunction!(obstacle_table_6_1, m)?)?;
     m.add_function(wrap_pyfunction!(obstacle_parse_table, m)?)?;

@@ -12,6 +12,7 @@ use crate::errors::{self, Kind};
 use crate::interrupt;
 use shoal_sim2d::run::{Flow, Monitor, RunOutput};
 use shoal_sim2d::scenario::ObstacleScenario;
+use shoal_sim2d::tune::{self, TuneSettings, TunedRow};
 use shoal_sim2d::{FishParams, FormationScenario, Kind as SimKind, Scenario, SimError};
 
 fn to_py(e: SimError) -> PyErr {
@@ -34,18 +35,30 @@ impl Monitor for Cancel<'_> {
     }
 }
 
-/// Runs a scenario given as TOML text and returns a dict of numpy arrays
-/// (see `shoal.sim.run`).
+/// Parses and validates a scenario given as TOML text, without running it.
 #[pyfunction]
-#[pyo3(signature = (toml, file = "<string>", mcap = None, png = None))]
+#[pyo3(signature = (toml, file = "<string>"))]
+fn sim_check(toml: &str, file: &str) -> PyResult<()> {
+    Scenario::from_toml_str(toml, file).map_err(to_py)?;
+    Ok(())
+}
+
+/// Runs a scenario given as TOML text (its `seed` replaced by `seed` when
+/// given) and returns a dict of numpy arrays (see `shoal.sim.run`).
+#[pyfunction]
+#[pyo3(signature = (toml, file = "<string>", mcap = None, png = None, seed = None))]
 fn sim_run<'py>(
     py: Python<'py>,
     toml: &str,
     file: &str,
     mcap: Option<String>,
     png: Option<String>,
+    seed: Option<u64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let mut s = Scenario::from_toml_str(toml, file).map_err(to_py)?;
+    if let Some(seed) = seed {
+        s.seed = seed;
+    }
     if mcap.is_some() {
         s.output.mcap = mcap;
     }
@@ -222,6 +235,216 @@ fn sim_measure<'py>(
         m.yaw_rate,
         m.joint_amplitudes.to_vec().into_pyarray(py),
     ))
+}
+
+/// The tuning settings of `shoal tune` (`TuneSettings::default()`) with
+/// the given values replaced; `duration` also sets the settling time to
+/// its half. Validated (frequencies, swarm, servo limit) by the caller's
+/// first use.
+#[allow(clippy::too_many_arguments)]
+fn tune_settings(
+    freqs: Option<Vec<f64>>,
+    particles: Option<usize>,
+    iterations: Option<usize>,
+    duration: Option<f64>,
+    seed: Option<u64>,
+    servo_tracking: Option<f64>,
+    servo_limit_freq: Option<f64>,
+) -> PyResult<TuneSettings> {
+    let mut s = TuneSettings::default();
+    if let Some(v) = freqs {
+        s.freqs = v;
+    }
+    if let Some(v) = particles {
+        s.particles = v;
+    }
+    if let Some(v) = iterations {
+        s.iterations = v;
+    }
+    if let Some(v) = duration {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(errors::parameter(format!(
+                "duration = {v}: must be finite and > 0"
+            )));
+        }
+        s.set_duration(v);
+    }
+    if let Some(v) = seed {
+        s.seed = v;
+    }
+    if let Some(v) = servo_tracking {
+        s.servo_tracking = v;
+    }
+    if let Some(v) = servo_limit_freq {
+        s.servo_limit_freq = v;
+    }
+    s.validate().map_err(to_py)?;
+    Ok(s)
+}
+
+fn row_dict<'py>(py: Python<'py>, r: &TunedRow) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("freq", r.freq)?;
+    d.set_item("amplitudes", r.amplitudes.to_vec())?;
+    d.set_item("biases", r.biases.to_vec())?;
+    d.set_item("speed", r.speed)?;
+    d.set_item("history", r.history.clone())?;
+    Ok(d)
+}
+
+/// APSO gait tuning on the simulator (section 3.2), as `shoal tune`: one
+/// row per frequency (freq, amplitudes, biases, speed, history). Defaults:
+/// `TuneSettings::default()` (0.5 to 3.0 Hz in 0.25 steps, 10 particles,
+/// 12 iterations, 8 s per evaluation, seed 1, servo limit 0.85 at 2.5 Hz).
+/// GIL released; not interruptible (each frequency is one search).
+#[pyfunction]
+#[pyo3(signature = (*, freqs=None, particles=None, iterations=None, duration=None, seed=None, servo_tracking=None, servo_limit_freq=None))]
+#[allow(clippy::too_many_arguments)]
+fn sim_tune<'py>(
+    py: Python<'py>,
+    freqs: Option<Vec<f64>>,
+    particles: Option<usize>,
+    iterations: Option<usize>,
+    duration: Option<f64>,
+    seed: Option<u64>,
+    servo_tracking: Option<f64>,
+    servo_limit_freq: Option<f64>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let s = tune_settings(
+        freqs,
+        particles,
+        iterations,
+        duration,
+        seed,
+        servo_tracking,
+        servo_limit_freq,
+    )?;
+    let rows = py
+        .detach(|| tune::tune(&FishParams::default(), &s, &|_| {}))
+        .map_err(to_py)?;
+    rows.iter().map(|r| row_dict(py, r)).collect()
+}
+
+/// The searches of a tuning run driven from Python (a distributed tune):
+/// `pending()` lists the swarms to measure, `tell(k, speeds)` gives
+/// frequency k's speeds, `rows()` the result once all are finished. The
+/// same settings give `sim_tune`'s rows bit for bit.
+#[pyclass(module = "shoal._shoal")]
+struct SimTune {
+    settings: TuneSettings,
+    searches: Vec<tune::FrequencySearch>,
+}
+
+#[pymethods]
+impl SimTune {
+    /// The searches of `sim_tune` with the same settings (this computes
+    /// the servo limit: a few seconds of simulation, GIL released).
+    #[new]
+    #[pyo3(signature = (*, freqs=None, particles=None, iterations=None, duration=None, seed=None, servo_tracking=None, servo_limit_freq=None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        freqs: Option<Vec<f64>>,
+        particles: Option<usize>,
+        iterations: Option<usize>,
+        duration: Option<f64>,
+        seed: Option<u64>,
+        servo_tracking: Option<f64>,
+        servo_limit_freq: Option<f64>,
+    ) -> PyResult<Self> {
+        let settings = tune_settings(
+            freqs,
+            particles,
+            iterations,
+            duration,
+            seed,
+            servo_tracking,
+            servo_limit_freq,
+        )?;
+        let searches = py
+            .detach(|| tune::searches(&FishParams::default(), &settings))
+            .map_err(to_py)?;
+        Ok(Self { settings, searches })
+    }
+
+    /// What a unit needs to evaluate a gait: duration, settle, dt.
+    fn evaluation(&self) -> (f64, f64, f64) {
+        (
+            self.settings.duration,
+            self.settings.settle,
+            self.settings.dt,
+        )
+    }
+
+    /// The swarms waiting for their speeds: (frequency index, iteration,
+    /// freq, positions) for every unfinished frequency.
+    fn pending(&self) -> Vec<(usize, usize, f64, Vec<Vec<f64>>)> {
+        self.searches
+            .iter()
+            .enumerate()
+            .filter_map(|(k, f)| {
+                let x = f.search.positions()?;
+                let d = f.search.settings().bounds.len();
+                Some((
+                    k,
+                    f.search.iteration(),
+                    f.freq,
+                    x.chunks_exact(d).map(<[f64]>::to_vec).collect(),
+                ))
+            })
+            .collect()
+    }
+
+    /// Frequency k's speeds for its pending swarm (one per particle).
+    fn tell(&mut self, k: usize, speeds: Vec<f64>) -> PyResult<()> {
+        let n = self.searches.len();
+        let f = self
+            .searches
+            .get_mut(k)
+            .ok_or_else(|| errors::parameter(format!("k = {k}: there are {n} frequencies")))?;
+        f.search
+            .tell(&speeds)
+            .map_err(|e| errors::parameter(e.to_string()))
+    }
+
+    /// The rows once every search is finished (as `sim_tune`).
+    fn rows<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        self.searches
+            .iter()
+            .map(|f| {
+                let r = f.search.result().ok_or_else(|| {
+                    errors::parameter(format!("the search at {} Hz is not finished", f.freq))
+                })?;
+                row_dict(py, &tune::tuned_row(f.freq, &r))
+            })
+            .collect()
+    }
+}
+
+/// The simulated speed of each gait (R1, R2, R3, phi12, phi13) at `freq`,
+/// the fitness of `sim_tune` (`tune::gait_speed`), GIL released.
+#[pyfunction]
+fn sim_gait_speeds(
+    py: Python<'_>,
+    freq: f64,
+    positions: Vec<Vec<f64>>,
+    duration: f64,
+    settle: f64,
+    dt: f64,
+) -> PyResult<Vec<f64>> {
+    let s = TuneSettings {
+        duration,
+        settle,
+        dt,
+        ..TuneSettings::default()
+    };
+    py.detach(|| {
+        positions
+            .iter()
+            .map(|x| tune::gait_speed(&FishParams::default(), freq, x, &s))
+            .collect::<Result<Vec<f64>, SimError>>()
+    })
+    .map_err(to_py)
 }
 
 /// The shipped scenario files' default (the `cargo run` demo), as TOML.
@@ -408,6 +631,10 @@ pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sim_formation_scenario_toml, m)?)?;
     m.add_function(wrap_pyfunction!(sim_normalize_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sim_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_check, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_tune, m)?)?;
+    m.add_function(wrap_pyfunction!(sim_gait_speeds, m)?)?;
+    m.add_class::<SimTune>()?;
     m.add_function(wrap_pyfunction!(sim_measure, m)?)?;
     m.add_function(wrap_pyfunction!(sim_default_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(sim_formation_scenario, m)?)?;

@@ -81,17 +81,16 @@ pub fn run(a: TuneArgs) -> CliResult {
             "a speed table needs at least two frequencies (--min-freq < --max-freq, --step small enough)".into(),
         ));
     }
-    let settings = TuneSettings {
+    let mut settings = TuneSettings {
         freqs: (0..n).map(|k| a.min_freq + a.step * k as f64).collect(),
         particles: a.particles,
         iterations: a.iterations,
-        duration: a.duration,
-        settle: a.duration / 2.0,
         seed: a.seed,
         servo_tracking: a.servo_tracking,
         servo_limit_freq: a.servo_limit_freq,
         ..TuneSettings::default()
     };
+    settings.set_duration(a.duration);
     if !(a.servo_tracking == 0.0 || (a.servo_tracking > 0.0 && a.servo_tracking < 1.0)) {
         return Err(CliError::Usage(
             "--servo-tracking must be 0 or in (0, 1)".into(),

@@ -202,31 +202,26 @@ impl Apso {
     }
 
     /// Runs the optimization with `fitness` (called `repeats` times per
-    /// particle and iteration; each result must be finite).
-    pub fn run<E, F>(&self, mut fitness: F) -> Result<ApsoResult, ApsoError<E>>
+    /// particle and iteration, in particle order; each result must be
+    /// finite): [`Apso::search`] driven to its end, one call at a time.
+    pub fn run<E, F>(&self, fitness: F) -> Result<ApsoResult, ApsoError<E>>
     where
         F: FnMut(&[f64]) -> Result<f64, E>,
     {
+        self.search()?.run(fitness)
+    }
+
+    /// The optimization as a state machine, for callers that evaluate a
+    /// whole iteration's particles at once (in parallel, on a cluster):
+    /// [`ApsoSearch::positions`] gives the swarm to measure,
+    /// [`ApsoSearch::tell`] takes the measurements, until
+    /// [`ApsoSearch::result`]. The same settings give the same result as
+    /// [`Apso::run`], bit for bit. The initial swarm is drawn here.
+    pub fn search(&self) -> Result<ApsoSearch, CpgError> {
         self.validate()?;
         let d = self.bounds.len();
         let p = self.particles;
         let mut rng = stream(self.seed, 0, 0);
-        let mut evaluations = 0usize;
-        let mut eval = |x: &[f64], evaluations: &mut usize| -> Result<f64, ApsoError<E>> {
-            let mut sum = 0.0;
-            for _ in 0..self.repeats {
-                let v = fitness(x).map_err(ApsoError::Fitness)?;
-                *evaluations += 1;
-                if !v.is_finite() {
-                    return Err(ApsoError::NonFinite {
-                        position: x.to_vec(),
-                        value: v,
-                    });
-                }
-                sum += v;
-            }
-            Ok(sum / self.repeats as f64)
-        };
         let vmax: Vec<f64> = self
             .bounds
             .iter()
@@ -241,76 +236,223 @@ impl Apso {
                 v[i * d + j] = vmax[j] * (2.0 * rng.random::<f64>() - 1.0);
             }
         }
-        let mut fx = std::vec![0.0; p];
-        for i in 0..p {
-            fx[i] = eval(&x[i * d..(i + 1) * d], &mut evaluations)?;
-        }
-        let mut pbest = x.clone();
-        let mut pbest_f = fx.clone();
-        let mut g = 0;
-        for i in 1..p {
-            if self.better(pbest_f[i], pbest_f[g]) {
-                g = i;
-            }
-        }
-        let mut gbest = pbest[g * d..(g + 1) * d].to_vec();
-        let mut gbest_f = pbest_f[g];
-        let mut best_iteration = 0;
-        let mean = |f: &[f64]| f.iter().sum::<f64>() / f.len() as f64;
-        let mut history = std::vec![IterationRecord {
+        Ok(ApsoSearch {
+            apso: self.clone(),
+            rng,
+            vmax,
+            fx: std::vec![0.0; p],
+            pbest: x.clone(),
+            pbest_f: std::vec![0.0; p],
+            x,
+            v,
+            gbest: std::vec![0.0; d],
+            gbest_f: 0.0,
+            best_iteration: 0,
+            history: Vec::with_capacity(self.iterations + 1),
+            evaluations: 0,
             iteration: 0,
-            inertia: 0.0,
-            best: gbest_f,
-            mean: mean(&fx),
-        }];
-        for n in 1..=self.iterations {
-            let w = self.inertia(n);
-            for i in 0..p {
-                for j in 0..d {
-                    let k = i * d + j;
-                    let r1 = rng.random::<f64>();
-                    let r2 = rng.random::<f64>();
-                    let mut vel = w * v[k]
-                        + self.c1 * r1 * (pbest[k] - x[k])
-                        + self.c2 * r2 * (gbest[j] - x[k]);
-                    vel = vel.clamp(-vmax[j], vmax[j]);
-                    let (lo, hi) = self.bounds[j];
-                    let mut pos = x[k] + vel;
-                    if pos < lo || pos > hi {
-                        pos = pos.clamp(lo, hi);
-                        vel = 0.0;
+        })
+    }
+}
+
+impl ApsoError<core::convert::Infallible> {
+    /// The same error for any fitness error type (this one has none).
+    pub fn lift<E>(self) -> ApsoError<E> {
+        match self {
+            ApsoError::Settings(e) => ApsoError::Settings(e),
+            ApsoError::NonFinite { position, value } => ApsoError::NonFinite { position, value },
+            ApsoError::Fitness(never) => match never {},
+        }
+    }
+}
+
+/// An APSO run in progress (eqs. 3.14-3.15), made by [`Apso::search`]:
+/// the swarm of the current iteration waits for its measurements.
+#[derive(Debug, Clone)]
+pub struct ApsoSearch {
+    apso: Apso,
+    rng: Xoshiro256PlusPlus,
+    vmax: Vec<f64>,
+    /// Positions of the current iteration, particle-major (p x d).
+    x: Vec<f64>,
+    v: Vec<f64>,
+    fx: Vec<f64>,
+    pbest: Vec<f64>,
+    pbest_f: Vec<f64>,
+    gbest: Vec<f64>,
+    gbest_f: f64,
+    best_iteration: usize,
+    history: Vec<IterationRecord>,
+    evaluations: usize,
+    /// The iteration whose positions await measurement (> M: finished).
+    iteration: usize,
+}
+
+impl ApsoSearch {
+    /// Drives the search to its end with `fitness`, called `repeats` times
+    /// per particle and iteration, one call at a time in particle order
+    /// (what [`Apso::run`] does).
+    pub fn run<E, F>(mut self, mut fitness: F) -> Result<ApsoResult, ApsoError<E>>
+    where
+        F: FnMut(&[f64]) -> Result<f64, E>,
+    {
+        let (d, repeats) = (self.apso.bounds.len(), self.apso.repeats);
+        let mut measured = Vec::with_capacity(self.apso.particles * repeats);
+        while let Some(x) = self.positions() {
+            measured.clear();
+            for position in x.chunks_exact(d) {
+                for _ in 0..repeats {
+                    let v = fitness(position).map_err(ApsoError::Fitness)?;
+                    if !v.is_finite() {
+                        return Err(ApsoError::NonFinite {
+                            position: position.to_vec(),
+                            value: v,
+                        });
                     }
-                    x[k] = pos;
-                    v[k] = vel;
+                    measured.push(v);
+                }
+            }
+            self.tell(&measured).map_err(ApsoError::lift)?;
+        }
+        self.result()
+            .ok_or_else(|| ApsoError::Settings(CpgError::Apso("the search did not finish".into())))
+    }
+
+    /// The settings of the search.
+    pub fn settings(&self) -> &Apso {
+        &self.apso
+    }
+
+    /// The iteration n whose swarm [`ApsoSearch::positions`] gives
+    /// (0 = the initial swarm); M + 1 once finished.
+    pub fn iteration(&self) -> usize {
+        self.iteration
+    }
+
+    /// The positions to measure now, particle-major (`particles` rows of
+    /// `bounds.len()` values); `None` once the search is finished.
+    pub fn positions(&self) -> Option<&[f64]> {
+        (self.iteration <= self.apso.iterations).then_some(&self.x[..])
+    }
+
+    /// Takes the measurements of the current swarm: `repeats` values per
+    /// particle, particle-major (particle 0's repeats first), each finite;
+    /// each particle's fitness is their mean. Updates the personal and
+    /// global bests (synchronously, after the whole swarm), records the
+    /// iteration and moves the swarm to the next one (eq. 3.14 with the
+    /// inertia of eq. 3.15).
+    pub fn tell(&mut self, measured: &[f64]) -> Result<(), ApsoError<core::convert::Infallible>> {
+        let (p, d, repeats) = (
+            self.apso.particles,
+            self.apso.bounds.len(),
+            self.apso.repeats,
+        );
+        if self.iteration > self.apso.iterations {
+            return Err(ApsoError::Settings(CpgError::Apso(
+                "the search is finished: nothing to measure".into(),
+            )));
+        }
+        if measured.len() != p * repeats {
+            return Err(ApsoError::Settings(CpgError::Apso(format!(
+                "expected {} measurements ({p} particles x {repeats} repeats), got {}",
+                p * repeats,
+                measured.len()
+            ))));
+        }
+        for (i, values) in measured.chunks_exact(repeats).enumerate() {
+            let mut sum = 0.0;
+            for &v in values {
+                if !v.is_finite() {
+                    return Err(ApsoError::NonFinite {
+                        position: self.x[i * d..(i + 1) * d].to_vec(),
+                        value: v,
+                    });
+                }
+                sum += v;
+            }
+            self.fx[i] = sum / repeats as f64;
+        }
+        self.evaluations += p * repeats;
+        let n = self.iteration;
+        let mean = |f: &[f64]| f.iter().sum::<f64>() / f.len() as f64;
+        if n == 0 {
+            self.pbest_f.copy_from_slice(&self.fx);
+            let mut g = 0;
+            for i in 1..p {
+                if self.apso.better(self.pbest_f[i], self.pbest_f[g]) {
+                    g = i;
+                }
+            }
+            self.gbest.copy_from_slice(&self.pbest[g * d..(g + 1) * d]);
+            self.gbest_f = self.pbest_f[g];
+            self.history.push(IterationRecord {
+                iteration: 0,
+                inertia: 0.0,
+                best: self.gbest_f,
+                mean: mean(&self.fx),
+            });
+        } else {
+            for i in 0..p {
+                if self.apso.better(self.fx[i], self.pbest_f[i]) {
+                    self.pbest_f[i] = self.fx[i];
+                    self.pbest[i * d..(i + 1) * d].copy_from_slice(&self.x[i * d..(i + 1) * d]);
                 }
             }
             for i in 0..p {
-                fx[i] = eval(&x[i * d..(i + 1) * d], &mut evaluations)?;
-                if self.better(fx[i], pbest_f[i]) {
-                    pbest_f[i] = fx[i];
-                    pbest[i * d..(i + 1) * d].copy_from_slice(&x[i * d..(i + 1) * d]);
+                if self.apso.better(self.pbest_f[i], self.gbest_f) {
+                    self.gbest_f = self.pbest_f[i];
+                    self.gbest.copy_from_slice(&self.pbest[i * d..(i + 1) * d]);
+                    self.best_iteration = n;
                 }
             }
-            for i in 0..p {
-                if self.better(pbest_f[i], gbest_f) {
-                    gbest_f = pbest_f[i];
-                    gbest.copy_from_slice(&pbest[i * d..(i + 1) * d]);
-                    best_iteration = n;
-                }
-            }
-            history.push(IterationRecord {
+            self.history.push(IterationRecord {
                 iteration: n,
-                inertia: w,
-                best: gbest_f,
-                mean: mean(&fx),
+                inertia: self.apso.inertia(n),
+                best: self.gbest_f,
+                mean: mean(&self.fx),
             });
         }
-        Ok(ApsoResult {
-            best_position: gbest,
-            best_fitness: gbest_f,
-            best_iteration,
-            history,
-            evaluations,
+        self.iteration = n + 1;
+        if self.iteration <= self.apso.iterations {
+            self.advance();
+        }
+        Ok(())
+    }
+
+    /// Moves every particle into the next iteration (eq. 3.14).
+    fn advance(&mut self) {
+        let a = &self.apso;
+        let d = a.bounds.len();
+        let w = a.inertia(self.iteration);
+        for i in 0..a.particles {
+            for j in 0..d {
+                let k = i * d + j;
+                let r1 = self.rng.random::<f64>();
+                let r2 = self.rng.random::<f64>();
+                let mut vel = w * self.v[k]
+                    + a.c1 * r1 * (self.pbest[k] - self.x[k])
+                    + a.c2 * r2 * (self.gbest[j] - self.x[k]);
+                vel = vel.clamp(-self.vmax[j], self.vmax[j]);
+                let (lo, hi) = a.bounds[j];
+                let mut pos = self.x[k] + vel;
+                if pos < lo || pos > hi {
+                    pos = pos.clamp(lo, hi);
+                    vel = 0.0;
+                }
+                self.x[k] = pos;
+                self.v[k] = vel;
+            }
+        }
+    }
+
+    /// The outcome, once every iteration is measured (`None` before).
+    pub fn result(&self) -> Option<ApsoResult> {
+        (self.iteration > self.apso.iterations).then(|| ApsoResult {
+            best_position: self.gbest.clone(),
+            best_fitness: self.gbest_f,
+            best_iteration: self.best_iteration,
+            history: self.history.clone(),
+            evaluations: self.evaluations,
         })
     }
 }

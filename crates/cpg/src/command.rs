@@ -272,10 +272,12 @@ impl<T: Real, const N: usize> CpgState<T, N> {
     /// Outputs theta_i = x_i + r_i cos(phi_i) (eq. 3.4), with
     /// [`Real::sin_cos_fast`] (`f64`: absolute error < 3e-16; `f32`:
     /// computed in `f32`, <= 0.79 ulp).
+    #[inline]
     pub fn theta(&self) -> [T; N] {
+        let cos = T::cos_array(&self.phi);
         let mut out = [T::zero(); N];
         for (i, o) in out.iter_mut().enumerate() {
-            *o = self.x[i] + self.r[i] * self.phi[i].sin_cos_fast().1;
+            *o = self.x[i] + self.r[i] * cos[i];
         }
         out
     }

@@ -125,15 +125,100 @@ impl<T: Real> Prop2<T> {
     }
 }
 
+/// Two 2x2 propagators applied lane by lane: lane 0 the amplitude's
+/// (eq. 3.5), lane 1 the offset's (eq. 3.6), so that one joint's r and x
+/// update as a pair (one SIMD operation each where the target has them).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PairProp<T> {
+    p11: [T; 2],
+    p12: [T; 2],
+    p21: [T; 2],
+    p22: [T; 2],
+}
+
+impl<T: Real> PairProp<T> {
+    fn new(r: Prop2<T>, x: Prop2<T>) -> Self {
+        Self {
+            p11: [r.p11, x.p11],
+            p12: [r.p12, x.p12],
+            p21: [r.p21, x.p21],
+            p22: [r.p22, x.p22],
+        }
+    }
+
+    /// [`Prop2::apply`] in each lane: the same operations in the same order.
+    #[inline(always)]
+    fn apply(&self, z: [T; 2], dz: [T; 2]) -> ([T; 2], [T; 2]) {
+        (
+            [
+                self.p11[0] * z[0] + self.p12[0] * dz[0],
+                self.p11[1] * z[1] + self.p12[1] * dz[1],
+            ],
+            [
+                self.p21[0] * z[0] + self.p22[0] * dz[0],
+                self.p21[1] * z[1] + self.p22[1] * dz[1],
+            ],
+        )
+    }
+}
+
+/// The state of the linear CPG in the layout of the exact step: each
+/// joint's amplitude and offset side by side (and their rates), so that the
+/// critically damped updates of eqs. (3.5) and (3.6) run as pairs. The
+/// public view is [`CpgState`] ([`Self::to_state`], [`Self::from_state`]:
+/// the same values, moved, never recomputed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PackedState<T, const N: usize> {
+    /// (r_i, x_i).
+    rx: [[T; 2]; N],
+    /// (r_i', x_i').
+    drx: [[T; 2]; N],
+    /// phi_i.
+    phi: [T; N],
+    /// phi_i'.
+    dphi: [T; N],
+}
+
+impl<T: Real, const N: usize> PackedState<T, N> {
+    fn from_state(s: &CpgState<T, N>) -> Self {
+        Self {
+            rx: core::array::from_fn(|i| [s.r[i], s.x[i]]),
+            drx: core::array::from_fn(|i| [s.dr[i], s.dx[i]]),
+            phi: s.phi,
+            dphi: s.dphi,
+        }
+    }
+
+    fn to_state(self) -> CpgState<T, N> {
+        CpgState {
+            r: self.rx.map(|v| v[0]),
+            dr: self.drx.map(|v| v[0]),
+            x: self.rx.map(|v| v[1]),
+            dx: self.drx.map(|v| v[1]),
+            phi: self.phi,
+            dphi: self.dphi,
+        }
+    }
+}
+
+/// (R_i, X_i) of a command, the targets of [`PackedState::rx`].
+fn targets<T: Real, const N: usize>(cmd: &Command<T, N>) -> [[T; 2]; N] {
+    core::array::from_fn(|i| [cmd.amplitudes()[i], cmd.offsets()[i]])
+}
+
 /// Everything the exact step needs, valid for one (alpha, beta, mu, dt).
+///
+/// `dt` is the validated step the coefficients were made for, or NaN when
+/// they are stale (before the first step, and whenever alpha, beta or mu
+/// change): the per-step check is then the single comparison
+/// `dt == cache.dt`, which also stands for the validation of dt (a NaN
+/// never compares equal, and only validated steps are stored).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct ExactCoefficients<T> {
     dt: T,
-    alpha: T,
-    beta: T,
-    mu: T,
-    r: Prop2<T>,
-    x: Prop2<T>,
+    /// The amplitude (lane 0, alpha) and offset (lane 1, beta) propagators
+    /// side by side, for [`PackedState::rx`].
+    rx: PairProp<T>,
     dev: Prop2<T>,
     /// b / a: steady deviation per unit of (Omega_i - Omega_bar).
     dev_gain: T,
@@ -155,11 +240,7 @@ impl<T: Real> ExactCoefficients<T> {
         let q = mu * T::of(k.unsigned_abs() as f64).sqrt();
         Self {
             dt,
-            alpha,
-            beta,
-            mu,
-            r: Prop2::critical(alpha, dt),
-            x: Prop2::critical(beta, dt),
+            rx: PairProp::new(Prop2::critical(alpha, dt), Prop2::critical(beta, dt)),
             dev: Prop2::damped(a, b, q, k.signum(), dt),
             dev_gain: b / a,
             mean_decay: (-b * dt).exp(),
@@ -230,11 +311,19 @@ pub struct LinearCpg<T, const N: usize> {
     alpha: T,
     beta: T,
     mu: T,
-    state: CpgState<T, N>,
+    /// The state, in the exact step's layout.
+    state: PackedState<T, N>,
+    /// (R_i, X_i) of `command`, for the exact step.
+    targets: [[T; 2]; N],
+    /// 2 pi nu of `command` ([`Command::omega`], the same bits), for the
+    /// exact step.
+    omega: T,
     time: T,
     integrator: Integrator,
-    /// Coefficients of the exact step for the last (alpha, beta, mu, dt);
-    /// `dt` is NaN until the first step, so it never matches.
+    /// Coefficients of the exact step for the current (alpha, beta, mu) and
+    /// the last dt; `cache.dt` is NaN until the first step and after every
+    /// change of alpha, beta or mu (`set_structure`), so it never
+    /// matches then.
     cache: ExactCoefficients<T>,
     /// [`MAX_INPUT`](crate::step::MAX_INPUT) in `T`, converted once so the
     /// per-tick path holds no `f64` constant.
@@ -255,13 +344,17 @@ impl<T: Real, const N: usize> LinearCpg<T, N> {
     pub fn with_gains(command: Command<T, N>, gains: Gains<T>) -> Result<Self> {
         assert_joints!(N);
         let (alpha, beta, mu) = gains.resolve(command.freq())?;
+        let rx_targets = targets(&command);
+        let omega = command.omega();
         Ok(Self {
             command,
             gains,
             alpha,
             beta,
             mu,
-            state: CpgState::zero(),
+            state: PackedState::from_state(&CpgState::zero()),
+            targets: rx_targets,
+            omega,
             time: T::zero(),
             integrator: Integrator::Exact,
             cache: ExactCoefficients {
@@ -302,16 +395,35 @@ impl<T: Real, const N: usize> LinearCpg<T, N> {
     pub fn set_gains(&mut self, gains: Gains<T>) -> Result<()> {
         let (a, b, m) = gains.resolve(self.command.freq())?;
         self.gains = gains;
-        self.alpha = a;
-        self.beta = b;
-        self.mu = m;
+        self.set_structure(a, b, m);
         Ok(())
+    }
+
+    /// Sets (alpha, beta, mu), marking the exact step's coefficients stale
+    /// when any of them changes (they are recomputed at the next step).
+    fn set_structure(&mut self, alpha: T, beta: T, mu: T) {
+        if alpha != self.alpha || beta != self.beta || mu != self.mu {
+            self.cache.dt = T::nan();
+        }
+        self.alpha = alpha;
+        self.beta = beta;
+        self.mu = mu;
+    }
+
+    /// Recomputes the exact step's coefficients for a validated `dt` and the
+    /// current gains (out of line: only when dt or the gains change).
+    #[cold]
+    #[inline(never)]
+    fn refresh(&mut self, dt: T) {
+        self.cache = ExactCoefficients::new::<N>(self.alpha, self.beta, self.mu, dt);
     }
 
     /// Wraps all phases by the same multiple of 2 pi (see
     /// [`CpgState::wrap_phases`]); outputs and dynamics are unchanged.
     pub fn wrap_phases(&mut self) {
-        self.state.wrap_phases();
+        let mut s = self.state.to_state();
+        s.wrap_phases();
+        self.state.phi = s.phi;
     }
 
     /// One step of `dt` with the phase-velocity correction `correction[i]`
@@ -344,53 +456,53 @@ impl<T: Real, const N: usize> LinearCpg<T, N> {
     /// not accepted by [`TimeStep::new`], a correction entry NaN/infinite
     /// or beyond +-[`MAX_INPUT`](crate::step::MAX_INPUT); the CPG is then
     /// unchanged.
+    #[inline]
     pub fn step_exact(&mut self, dt: T, correction: &[T; N]) -> Result<()> {
-        let dt = check_dt(dt)?;
-        check_correction(correction)?;
-        self.exact(dt, correction);
+        self.exact_checked(dt, correction, true)
+    }
+
+    /// [`step_exact`](Self::step_exact), validating the correction only if
+    /// `check_corr` (false only for a constant zero correction, which always
+    /// passes).
+    #[inline(always)]
+    fn exact_checked(&mut self, dt: T, correction: &[T; N], check_corr: bool) -> Result<()> {
+        if dt == self.cache.dt {
+            // dt was validated when the coefficients were made for it.
+            if check_corr {
+                check_correction(correction)?;
+            }
+        } else {
+            let dt = check_dt(dt)?;
+            if check_corr {
+                check_correction(correction)?;
+            }
+            self.refresh(dt);
+        }
+        self.exact_cached(dt, correction);
         Ok(())
     }
 
     /// The exact step for a validated dt and correction.
+    #[inline(always)]
     fn exact(&mut self, dt: T, correction: &[T; N]) {
-        let c = &self.cache;
-        if !(c.dt == dt && c.alpha == self.alpha && c.beta == self.beta && c.mu == self.mu) {
-            self.cache = ExactCoefficients::new::<N>(self.alpha, self.beta, self.mu, dt);
+        if dt != self.cache.dt {
+            self.refresh(dt);
         }
-        let c = &self.cache;
-        let s = &mut self.state;
-        let cmd = &self.command;
-        for i in 0..N {
-            let (z, dz) = c.r.apply(s.r[i] - cmd.amplitudes()[i], s.dr[i]);
-            s.r[i] = cmd.amplitudes()[i] + z;
-            s.dr[i] = dz;
-            let (z, dz) = c.x.apply(s.x[i] - cmd.offsets()[i], s.dx[i]);
-            s.x[i] = cmd.offsets()[i] + z;
-            s.dx[i] = dz;
-        }
-        let inv_n = c.inv_n;
-        let omega = cmd.omega();
-        let psi = cmd.pattern();
-        let (mut e_sum, mut v_sum, mut w_sum) = (T::zero(), T::zero(), T::zero());
-        for i in 0..N {
-            e_sum = e_sum + (s.phi[i] - psi[i]);
-            v_sum = v_sum + s.dphi[i];
-            w_sum = w_sum + correction[i];
-        }
-        let e_bar = e_sum * inv_n;
-        let v_bar = v_sum * inv_n;
-        let w_bar = w_sum * inv_n;
-        let omega_bar = omega + w_bar;
-        let e_bar_new = e_bar + omega_bar * dt + (v_bar - omega_bar) * c.mean_gain;
-        let v_bar_new = omega_bar + (v_bar - omega_bar) * c.mean_decay;
-        for i in 0..N {
-            let d = s.phi[i] - psi[i] - e_bar;
-            let dd = s.dphi[i] - v_bar;
-            let d_star = c.dev_gain * (correction[i] - w_bar);
-            let (z, dz) = c.dev.apply(d - d_star, dd);
-            s.phi[i] = psi[i] + e_bar_new + d_star + z;
-            s.dphi[i] = v_bar_new + dz;
-        }
+        self.exact_cached(dt, correction);
+    }
+
+    /// The exact step with coefficients already made for `dt`.
+    #[inline(always)]
+    fn exact_cached(&mut self, dt: T, correction: &[T; N]) {
+        exact_kernel(
+            &self.cache,
+            &self.command,
+            &self.targets,
+            self.omega,
+            &mut self.state,
+            correction,
+            dt,
+        );
         self.time = self.time + dt;
     }
 
@@ -432,14 +544,60 @@ impl<T: Real, const N: usize> LinearCpg<T, N> {
 
     /// The RK4 step for a validated dt and correction.
     fn rk4(&mut self, dt: T, correction: &[T; N]) {
-        let s0 = self.state;
+        let s0 = self.state.to_state();
         let half = dt / T::of(2.0);
         let k1 = self.derivative(&s0, correction);
         let k2 = self.derivative(&axpy(&s0, half, &k1), correction);
         let k3 = self.derivative(&axpy(&s0, half, &k2), correction);
         let k4 = self.derivative(&axpy(&s0, dt, &k3), correction);
-        self.state = rk4_combine(&s0, dt, &k1, &k2, &k3, &k4);
+        self.state = PackedState::from_state(&rk4_combine(&s0, dt, &k1, &k2, &k3, &k4));
         self.time = self.time + dt;
+    }
+}
+
+/// The exact step of eqs. (3.3), (3.5), (3.6) (see the module
+/// documentation) with coefficients `c` made for `dt`. A free function of
+/// separate references (the compiler may assume that writes to the state
+/// do not alias the coefficients or the command, and keeps those in
+/// registers); the arithmetic is that of the first implementation,
+/// operation for operation, so the bits are unchanged.
+#[inline(always)]
+fn exact_kernel<T: Real, const N: usize>(
+    c: &ExactCoefficients<T>,
+    cmd: &Command<T, N>,
+    targets: &[[T; 2]; N],
+    omega: T,
+    s: &mut PackedState<T, N>,
+    correction: &[T; N],
+    dt: T,
+) {
+    // r_i - R_i and x_i - X_i, critically damped (eqs. 3.5, 3.6), as a pair.
+    for ((t, v), dv) in targets.iter().zip(s.rx.iter_mut()).zip(s.drx.iter_mut()) {
+        let (z, dz) = c.rx.apply([v[0] - t[0], v[1] - t[1]], *dv);
+        *v = [t[0] + z[0], t[1] + z[1]];
+        *dv = dz;
+    }
+    let inv_n = c.inv_n;
+    let psi = cmd.pattern();
+    let (mut e_sum, mut v_sum, mut w_sum) = (T::zero(), T::zero(), T::zero());
+    for i in 0..N {
+        e_sum = e_sum + (s.phi[i] - psi[i]);
+        v_sum = v_sum + s.dphi[i];
+        w_sum = w_sum + correction[i];
+    }
+    let e_bar = e_sum * inv_n;
+    let v_bar = v_sum * inv_n;
+    let w_bar = w_sum * inv_n;
+    let omega_bar = omega + w_bar;
+    let e_bar_new = e_bar + omega_bar * dt + (v_bar - omega_bar) * c.mean_gain;
+    let v_bar_new = omega_bar + (v_bar - omega_bar) * c.mean_decay;
+    for i in 0..N {
+        let d = s.phi[i] - psi[i] - e_bar;
+        let dd = s.dphi[i] - v_bar;
+        let d_star = c.dev_gain * (correction[i] - w_bar);
+        let (z, dz) = c.dev.apply(d - d_star, dd);
+        s.phi[i] = psi[i] + e_bar_new + d_star + z;
+        s.dphi[i] = v_bar_new + dz;
     }
 }
 
@@ -492,9 +650,9 @@ impl<T: Real, const N: usize> Cpg<T, N> for LinearCpg<T, N> {
     /// produce NaN. On error nothing changes.
     fn set_command(&mut self, command: Command<T, N>) -> Result<()> {
         let (a, b, m) = self.gains.resolve(command.freq())?;
-        self.alpha = a;
-        self.beta = b;
-        self.mu = m;
+        self.set_structure(a, b, m);
+        self.targets = targets(&command);
+        self.omega = command.omega();
         self.command = command;
         Ok(())
     }
@@ -503,6 +661,19 @@ impl<T: Real, const N: usize> Cpg<T, N> for LinearCpg<T, N> {
         &self.command
     }
 
+    /// [`step_corrected`](Cpg::step_corrected) with no correction, inlined
+    /// so that the zero correction is a constant (its validation and its
+    /// terms fold away; the bits are those of `step_corrected`).
+    #[inline]
+    fn step(&mut self, dt: T) -> Result<()> {
+        // One zero array per branch: the exact step's stays a constant.
+        match self.integrator {
+            Integrator::Exact => self.exact_checked(dt, &[T::zero(); N], false),
+            Integrator::Rk4 => self.step_rk4(dt, &[T::zero(); N]),
+        }
+    }
+
+    #[inline]
     fn step_corrected(&mut self, dt: T, correction: &[T; N]) -> Result<()> {
         match self.integrator {
             Integrator::Exact => self.step_exact(dt, correction),
@@ -511,12 +682,12 @@ impl<T: Real, const N: usize> Cpg<T, N> for LinearCpg<T, N> {
     }
 
     fn state(&self) -> CpgState<T, N> {
-        self.state
+        self.state.to_state()
     }
 
     fn set_state(&mut self, state: CpgState<T, N>) -> Result<()> {
         state.validate()?;
-        self.state = state;
+        self.state = PackedState::from_state(&state);
         Ok(())
     }
 
@@ -533,18 +704,23 @@ impl<T: Real, const N: usize> Cpg<T, N> for LinearCpg<T, N> {
     }
 
     fn amplitudes(&self) -> [T; N] {
-        self.state.r
+        self.state.rx.map(|v| v[0])
     }
 
     fn offsets(&self) -> [T; N] {
-        self.state.x
+        self.state.rx.map(|v| v[1])
     }
 
+    /// theta_i = x_i + r_i cos(phi_i) (eq. 3.4), the same operations as
+    /// [`CpgState::theta`].
+    #[inline]
     fn theta(&self) -> [T; N] {
-        self.state.theta()
+        let cos = T::cos_array(&self.state.phi);
+        let rx = &self.state.rx;
+        core::array::from_fn(|i| rx[i][1] + rx[i][0] * cos[i])
     }
 
     fn theta_dot(&self) -> [T; N] {
-        self.state.theta_dot()
+        self.state.to_state().theta_dot()
     }
 }

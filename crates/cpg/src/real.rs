@@ -49,6 +49,17 @@ pub trait Real: Float + FloatConst + Default + Debug + Display + Send + Sync + '
     fn sin_cos_native(self) -> (Self, Self) {
         Float::sin_cos(self)
     }
+    /// cos x_i of every element, bit-identical to
+    /// `x.map(|v| v.sin_cos_fast().1)`, for the outputs theta_i of eq. (3.4).
+    ///
+    /// `f64`: [`shoal_math::sincos_block`], whose branch-free loop LLVM
+    /// vectorizes (same bits as [`sin_cos_f64`] element by element, test
+    /// `block_equals_scalar_bitwise` in shoal-math). `f32`: element by
+    /// element with [`sin_cos_f32`].
+    #[inline(always)]
+    fn cos_array<const N: usize>(x: &[Self; N]) -> [Self; N] {
+        x.map(|v| v.sin_cos_fast().1)
+    }
 }
 
 /// Largest |x| of [`sin_cos_f32`]'s Cody-Waite path.
@@ -79,6 +90,13 @@ impl Real for f64 {
     fn sin_cos_fast(self) -> (Self, Self) {
         sin_cos_f64(self)
     }
+    #[inline(always)]
+    fn cos_array<const N: usize>(x: &[Self; N]) -> [Self; N] {
+        let mut s = [0.0; N];
+        let mut c = [0.0; N];
+        shoal_math::sincos_block(x, &mut s, &mut c);
+        c
+    }
 }
 
 impl Real for f32 {
@@ -98,4 +116,18 @@ impl Real for f32 {
     fn sin_cos_native(self) -> (Self, Self) {
         sin_cos_f32(self)
     }
+    /// [`cos_array_f32`]: lane-wise, vectorized, the bits of
+    /// [`sin_cos_f32`].
+    #[inline(always)]
+    fn cos_array<const N: usize>(x: &[Self; N]) -> [Self; N] {
+        cos_array_f32(x)
+    }
+}
+
+/// cos x_i of every element, bit-identical to `sin_cos_f32(x_i).1`
+/// ([`shoal_math::cos_block_f32`]: vectorized where the Cody-Waite path
+/// applies).
+#[inline(always)]
+pub fn cos_array_f32<const N: usize>(x: &[f32; N]) -> [f32; N] {
+    shoal_math::cos_block_f32(x)
 }

@@ -266,9 +266,82 @@ pub fn monte_carlo_cancellable(
     o: &MonteCarloOptions,
     cancel: &core::sync::atomic::AtomicBool,
 ) -> Result<Option<MonteCarloResult>> {
+    let Some(runs) = monte_carlo_runs(model, o, 0..o.runs, cancel)? else {
+        return Ok(None);
+    };
+    monte_carlo_reduce(o, &runs).map(Some)
+}
+
+/// The outcome of one Monte Carlo run: the final max antiphase error and
+/// the sync time (`None`: not synchronized within `tol`).
+#[cfg(feature = "std")]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunOutcome {
+    /// Final max antiphase error over the neighbour pairs (rad).
+    pub final_error: f64,
+    /// First sampled time from which the error stays below `tol`.
+    pub sync_time: Option<f64>,
+}
+
+/// Runs `runs` (a sub-range of `0..o.runs`, e.g. one unit of a distributed
+/// sweep) of [`monte_carlo`]: run r starts from the phases of the stream
+/// (o.seed, 0, r), so any split into ranges gives the same outcomes as
+/// the whole. `Ok(None)` once `cancel` is set. `o.parallel` spreads the
+/// runs over rayon (same results).
+#[cfg(feature = "std")]
+pub fn monte_carlo_runs(
+    model: &crate::dynamics::PhaseModel,
+    o: &MonteCarloOptions,
+    runs: core::ops::Range<usize>,
+    cancel: &core::sync::atomic::AtomicBool,
+) -> Result<Option<Vec<RunOutcome>>> {
     use crate::dynamics::{Integrator, Parallelism, SimOptions, simulate_cancellable};
-    use crate::error::positive;
     use rayon::prelude::*;
+    o.validate()?;
+    if runs.start > runs.end || runs.end > o.runs {
+        return Err(FormationError::Parameter {
+            name: "runs",
+            reason: "the range of runs must lie within 0..runs",
+        });
+    }
+    let n = model.len();
+    let sim = SimOptions {
+        t_end: o.t_end,
+        sample_interval: 10.0 * o.dt,
+        integrator: Integrator::Rk4 { dt: o.dt },
+        parallelism: Parallelism::Serial,
+    };
+    let one = |r: usize| -> Result<Option<RunOutcome>> {
+        let th0 = crate::rng::initial_phases(o.seed, r as u64, n);
+        let Some(traj) = simulate_cancellable(model, &th0, &sim, cancel)? else {
+            return Ok(None);
+        };
+        let errs = error_series(model.graph(), &traj)?;
+        Ok(Some(RunOutcome {
+            final_error: *errs.last().unwrap_or(&0.0),
+            sync_time: sync_time(&traj.times, &errs, o.tol),
+        }))
+    };
+    let res: Vec<Result<Option<RunOutcome>>> = if o.parallel {
+        runs.into_par_iter().map(one).collect()
+    } else {
+        runs.map(one).collect()
+    };
+    res.into_iter().collect()
+}
+
+#[cfg(feature = "std")]
+impl MonteCarloOptions {
+    /// The checks of [`monte_carlo`]: runs in `1..=MAX_RUNS`, positive
+    /// `t_end`, `dt` and `tol` (NaN is not positive).
+    pub fn validate(&self) -> Result<()> {
+        check_monte_carlo(self)
+    }
+}
+
+#[cfg(feature = "std")]
+fn check_monte_carlo(o: &MonteCarloOptions) -> Result<()> {
+    use crate::error::positive;
     if o.runs == 0 {
         return Err(FormationError::Parameter {
             name: "runs",
@@ -285,47 +358,30 @@ pub fn monte_carlo_cancellable(
     positive("t_end", o.t_end)?;
     positive("dt", o.dt)?;
     positive("tol", o.tol)?;
-    let n = model.len();
-    let sim = SimOptions {
-        t_end: o.t_end,
-        sample_interval: 10.0 * o.dt,
-        integrator: Integrator::Rk4 { dt: o.dt },
-        parallelism: Parallelism::Serial,
-    };
-    // A run's (final error, sync time), None once cancelled.
-    type Run = Option<(f64, Option<f64>)>;
-    let one = |r: usize| -> Result<Run> {
-        let th0 = crate::rng::initial_phases(o.seed, r as u64, n);
-        let Some(traj) = simulate_cancellable(model, &th0, &sim, cancel)? else {
-            return Ok(None);
-        };
-        let errs = error_series(model.graph(), &traj)?;
-        Ok(Some((
-            *errs.last().unwrap_or(&0.0),
-            sync_time(&traj.times, &errs, o.tol),
-        )))
-    };
-    let res: Vec<Result<Run>> = if o.parallel {
-        (0..o.runs).into_par_iter().map(one).collect()
-    } else {
-        (0..o.runs).map(one).collect()
-    };
-    let mut final_errors = Vec::with_capacity(o.runs);
-    let mut sync_times = Vec::with_capacity(o.runs);
-    for r in res {
-        let Some((e, s)) = r? else {
-            return Ok(None);
-        };
-        final_errors.push(e);
-        sync_times.push(s);
+    Ok(())
+}
+
+/// Reduces the outcomes of all `o.runs` runs, in run order, to a
+/// [`MonteCarloResult`] (the converged runs are those with a final error
+/// below `o.tol`).
+#[cfg(feature = "std")]
+pub fn monte_carlo_reduce(o: &MonteCarloOptions, runs: &[RunOutcome]) -> Result<MonteCarloResult> {
+    o.validate()?;
+    if runs.len() != o.runs {
+        return Err(FormationError::Parameter {
+            name: "runs",
+            reason: "the outcomes must be those of all runs, in run order",
+        });
     }
+    let final_errors: Vec<f64> = runs.iter().map(|r| r.final_error).collect();
+    let sync_times = runs.iter().map(|r| r.sync_time).collect();
     let converged = final_errors.iter().filter(|&&e| e < o.tol).count();
-    Ok(Some(MonteCarloResult {
+    Ok(MonteCarloResult {
         converged,
         fraction: converged as f64 / o.runs as f64,
         final_errors,
         sync_times,
-    }))
+    })
 }
 
 #[cfg(test)]

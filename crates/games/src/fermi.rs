@@ -227,6 +227,39 @@ pub fn run_once<R: Rng>(
     counts: &[u32],
     rng: &mut R,
 ) -> Result<RunOutcome, GamesError> {
+    run_engine(game, params, counts, rng)
+}
+
+/// [`run_once`] on a stream taken by value: the same draws and the same
+/// result, faster (the generator's state stays in registers, since no
+/// caller can see it between two draws).
+#[cfg(feature = "alloc")]
+pub fn run_once_owned<R: Rng>(
+    game: &StageGame,
+    params: &FermiParams,
+    counts: &[u32],
+    rng: R,
+) -> Result<RunOutcome, GamesError> {
+    // A fresh local (not the argument's memory), so that it lives in
+    // registers.
+    let mut local = rng;
+    run_engine(game, params, counts, &mut local)
+}
+
+/// The engine of [`run_once`]. Branch-free where the branches are random:
+/// whether P_a and P_b differ and whether P_a imitates only select values
+/// (the imitation draw is taken, and the generator advanced, only when they
+/// differ, exactly as in the sequential reading); the only remaining
+/// branch in the loop that is not almost always taken the same way is the
+/// cache miss of the Fermi probability.
+#[cfg(feature = "alloc")]
+#[inline(always)]
+fn run_engine<R: Rng>(
+    game: &StageGame,
+    params: &FermiParams,
+    counts: &[u32],
+    rng: &mut R,
+) -> Result<RunOutcome, GamesError> {
     params.validate()?;
     let ns = game.strategies().len();
     if counts.len() != ns || counts.iter().map(|&c| c as usize).sum::<usize>() != params.population
@@ -252,8 +285,10 @@ pub fn run_once<R: Rng>(
     let mut pconst = vec![0.0; ns2 * ns2];
     // Cache of the last Fermi probability per pair and the k it was
     // computed at (k sits at a bound most of the time).
+    // Entries whose probability does not depend on k (dn = 0) always hit.
     let mut cache_k = vec![f64::NAN; ns2 * ns2];
     let mut cache_p = vec![0.0; ns2 * ns2];
+    let mut fixed = vec![false; ns2 * ns2];
     for ia in 0..ns2 {
         for ib in 0..ns2 {
             let t = ia * ns2 + ib;
@@ -261,6 +296,10 @@ pub fn run_once<R: Rng>(
             d0[t] = a0[ib] - a0[ia];
             dn[t] = c * (ncc[ib] - ncc[ia]);
             pconst[t] = fermi_probability(beta, 0.0, d0[t]);
+            if dn[t] == 0.0 {
+                fixed[t] = true;
+                cache_p[t] = pconst[t];
+            }
         }
     }
     let mut strat: Vec<u8> = Vec::with_capacity(params.population);
@@ -276,48 +315,40 @@ pub fn run_once<R: Rng>(
         RunLength::Fixed { games } => (games, false),
     };
     let mut games = 0u64;
+    let last = strat.len() - 1;
     while games < cap {
         if absorbed && stop_on_absorb {
             break;
         }
         let r1 = rng.next_u64();
         let r2 = rng.next_u64();
-        let a = below(r1, n) as usize;
+        // The indices are below N by construction; `min` (a conditional
+        // move) only tells the compiler so.
+        let a = (below(r1, n) as usize).min(last);
         let mut b = below(r1 >> 32, n - 1) as usize;
-        if b >= a {
-            b += 1;
-        }
+        b += usize::from(b >= a);
         let mut pc = below(r2, n - 1) as usize;
-        if pc >= a {
-            pc += 1;
-        }
+        pc += usize::from(pc >= a);
         let mut pd = below(r2 >> 32, n - 1) as usize;
-        if pd >= b {
-            pd += 1;
-        }
-        let (sa, sb) = (strat[a] as usize, strat[b] as usize);
-        let ia = sa * ns + strat[pc] as usize;
-        let ib = sb * ns + strat[pd] as usize;
+        pd += usize::from(pd >= b);
+        let (sa, sb) = (strat[a] as usize, strat[b.min(last)] as usize);
+        let ia = sa * ns + strat[pc.min(last)] as usize;
+        let ib = sb * ns + strat[pd.min(last)] as usize;
         let t = ia * ns2 + ib;
-        if sa != sb {
-            let p = if dn[t] == 0.0 {
-                pconst[t]
-            } else if cache_k[t] == k {
-                cache_p[t]
-            } else {
-                let p = fermi_probability(beta, 0.0, d0[t] - k * dn[t]);
-                cache_k[t] = k;
-                cache_p[t] = p;
-                p
-            };
-            let u = (rng.next_u64() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0);
-            if u < p {
-                strat[a] = sb as u8;
-                cnt[sa] -= 1;
-                cnt[sb] += 1;
-                absorbed = cnt[sb] == pop;
-            }
+        let differ = sa != sb;
+        if differ && !fixed[t] && cache_k[t] != k {
+            cache_k[t] = k;
+            cache_p[t] = fermi_probability(beta, 0.0, d0[t] - k * dn[t]);
         }
+        let p = cache_p[t];
+        // The imitation draw exists only when the strategies differ.
+        let u = if differ { rng.next_u64() } else { 0 };
+        let u = (u >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0);
+        let imitate = differ && u < p;
+        strat[a] = if imitate { sb as u8 } else { sa as u8 };
+        cnt[sa] -= u32::from(imitate);
+        cnt[sb] += u32::from(imitate);
+        absorbed = if imitate { cnt[sb] == pop } else { absorbed };
         k = clamp_k(k + step[t], k_min, k_max);
         games += 1;
     }
@@ -376,11 +407,56 @@ pub fn fermi_sweep(
     progress: Option<&(dyn Fn(u64) + Sync)>,
     cancel: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<Vec<FermiPoint>, GamesError> {
-    use rand_xoshiro::Xoshiro256PlusPlus;
-    use rand_xoshiro::rand_core::SeedableRng;
     use rayon::prelude::*;
     use std::sync::atomic::Ordering;
 
+    let (params, init) = fermi_setup(game, base, etas, runs)?;
+    // Runs are simulated in blocks of CHUNK (in parallel within a block) and
+    // reduced in run order, so memory stays bounded for any `runs` and the
+    // sums are the same for any thread count.
+    const CHUNK: u64 = 1 << 14;
+    let mut points = Vec::with_capacity(etas.len());
+    for (pt, p) in params.iter().enumerate() {
+        let mut tally = FermiTally::new(init.len());
+        let mut start = 0u64;
+        while start < runs {
+            let end = runs.min(start + CHUNK);
+            let outcomes: Vec<Option<RunOutcome>> = (start..end)
+                .into_par_iter()
+                .map(|run| {
+                    if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
+                        return None;
+                    }
+                    let out = fermi_run(game, p, &init, seed, pt as u64, run).ok();
+                    if let Some(pr) = progress {
+                        pr(1);
+                    }
+                    out
+                })
+                .collect();
+            if outcomes.iter().any(Option::is_none) {
+                return Err(GamesError::Cancelled);
+            }
+            for o in outcomes.iter().flatten() {
+                tally.push(p, o);
+            }
+            start = end;
+        }
+        points.push(tally.point(p));
+    }
+    Ok(points)
+}
+
+/// The checks of [`fermi_sweep`] (parameters, runs, total games, at most
+/// 255 strategies) and what its runs share: the parameters at each eta
+/// and the initial counts (equal shares).
+#[cfg(feature = "std")]
+pub fn fermi_setup(
+    game: &StageGame,
+    base: &FermiParams,
+    etas: &[f64],
+    runs: u64,
+) -> Result<(Vec<FermiParams>, Vec<u32>), GamesError> {
     base.validate()?;
     crate::limits::check_positive("runs", runs)?;
     crate::limits::check("runs", runs, crate::limits::MAX_FERMI_RUNS)?;
@@ -407,65 +483,94 @@ pub fn fermi_sweep(
         p.validate()?;
         params.push(p);
     }
-    let init = equal_counts(base.population, ns);
-    // Runs are simulated in blocks of CHUNK (in parallel within a block) and
-    // reduced in run order, so memory stays bounded for any `runs` and the
-    // sums are the same for any thread count.
-    const CHUNK: u64 = 1 << 14;
-    let mut points = Vec::with_capacity(etas.len());
-    for (pt, p) in params.iter().enumerate() {
-        let mut sums = vec![0u64; ns];
-        let (mut at_min, mut at_max, mut absorbed, mut games) = (0u64, 0u64, 0u64, 0u64);
-        let mut ksum = 0.0;
-        let mut start = 0u64;
-        while start < runs {
-            let end = runs.min(start + CHUNK);
-            let outcomes: Vec<Option<RunOutcome>> = (start..end)
-                .into_par_iter()
-                .map(|run| {
-                    if cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
-                        return None;
-                    }
-                    let mut rng =
-                        Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, pt as u64, run));
-                    let out = run_once(game, p, &init, &mut rng).ok();
-                    if let Some(pr) = progress {
-                        pr(1);
-                    }
-                    out
-                })
-                .collect();
-            if outcomes.iter().any(Option::is_none) {
-                return Err(GamesError::Cancelled);
-            }
-            for o in outcomes.iter().flatten() {
-                for (s, &c) in sums.iter_mut().zip(&o.counts) {
-                    *s += u64::from(c);
-                }
-                at_min += u64::from(o.k == p.k_min);
-                at_max += u64::from(o.k == p.k_max);
-                absorbed += u64::from(o.absorbed);
-                games += o.games;
-                ksum += o.k;
-            }
-            start = end;
+    Ok((params, equal_counts(base.population, ns)))
+}
+
+/// Run `run` of sweep point `point` under master `seed`: [`run_once`]
+/// from `init` with the stream [`stream_seed`]`(seed, point, run)`, so
+/// any subset of a sweep's runs (a unit of a distributed sweep) computes
+/// exactly the runs of [`fermi_sweep`].
+#[cfg(feature = "std")]
+pub fn fermi_run(
+    game: &StageGame,
+    params: &FermiParams,
+    init: &[u32],
+    seed: u64,
+    point: u64,
+    run: u64,
+) -> Result<RunOutcome, GamesError> {
+    use rand_xoshiro::Xoshiro256PlusPlus;
+    use rand_xoshiro::rand_core::SeedableRng;
+    let rng = Xoshiro256PlusPlus::seed_from_u64(stream_seed(seed, point, run));
+    run_once_owned(game, params, init, rng)
+}
+
+/// The running totals of one sweep point: runs pushed in run order give
+/// [`fermi_sweep`]'s [`FermiPoint`] (integer counts, and k summed in that
+/// order).
+#[cfg(feature = "std")]
+#[derive(Debug, Clone, PartialEq)]
+pub struct FermiTally {
+    sums: Vec<u64>,
+    at_min: u64,
+    at_max: u64,
+    absorbed: u64,
+    games: u64,
+    ksum: f64,
+    runs: u64,
+}
+
+#[cfg(feature = "std")]
+impl FermiTally {
+    /// No runs yet, for a game of `strategies` strategies.
+    pub fn new(strategies: usize) -> Self {
+        Self {
+            sums: vec![0; strategies],
+            at_min: 0,
+            at_max: 0,
+            absorbed: 0,
+            games: 0,
+            ksum: 0.0,
+            runs: 0,
         }
-        let r = runs as f64;
-        points.push(FermiPoint {
-            eta: p.eta,
-            shares: sums
-                .iter()
-                .map(|&s| s as f64 / (r * p.population as f64))
-                .collect(),
-            eps_k: at_min as f64 / r,
-            frac_k_max: at_max as f64 / r,
-            mean_k: ksum / r,
-            mean_games: games as f64 / r,
-            absorbed: absorbed as f64 / r,
-            total_games: games,
-        });
     }
-    Ok(points)
+
+    /// Adds the next run's outcome (`params`: the point's parameters).
+    pub fn push(&mut self, params: &FermiParams, o: &RunOutcome) {
+        for (s, &c) in self.sums.iter_mut().zip(&o.counts) {
+            *s += u64::from(c);
+        }
+        self.at_min += u64::from(o.k == params.k_min);
+        self.at_max += u64::from(o.k == params.k_max);
+        self.absorbed += u64::from(o.absorbed);
+        self.games += o.games;
+        self.ksum += o.k;
+        self.runs += 1;
+    }
+
+    /// Runs pushed so far.
+    pub fn runs(&self) -> u64 {
+        self.runs
+    }
+
+    /// The averages over the runs pushed (Fig. 5.3's point at `params.eta`).
+    pub fn point(&self, params: &FermiParams) -> FermiPoint {
+        let r = self.runs as f64;
+        FermiPoint {
+            eta: params.eta,
+            shares: self
+                .sums
+                .iter()
+                .map(|&s| s as f64 / (r * params.population as f64))
+                .collect(),
+            eps_k: self.at_min as f64 / r,
+            frac_k_max: self.at_max as f64 / r,
+            mean_k: self.ksum / r,
+            mean_games: self.games as f64 / r,
+            absorbed: self.absorbed as f64 / r,
+            total_games: self.games,
+        }
+    }
 }
 
 /// The etas of Fig. 5.3: 1.0 to 3.0 in steps of 0.05 (41 values, computed as

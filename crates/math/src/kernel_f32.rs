@@ -185,7 +185,7 @@ fn sincos_f32_large(x: f32) -> (f32, f32) {
 #[inline]
 pub fn sincos_f32(x: f32) -> (f32, f32) {
     let ax = x.abs();
-    if ax < f32::from_bits(0x3980_0000) {
+    if ax < F32_SMALL {
         // |x| < 2^-12: sin x = x and cos x = 1 to f32 precision (keeps -0).
         (x, 1.0)
     } else if ax <= FAST_LIMIT_F32 {
@@ -193,6 +193,69 @@ pub fn sincos_f32(x: f32) -> (f32, f32) {
     } else {
         sincos_f32_large(x)
     }
+}
+
+/// 2^-12: below it [`sincos_f32`] returns (x, 1) without reduction.
+const F32_SMALL: f32 = f32::from_bits(0x3980_0000);
+
+/// True when [`sincos_f32`] takes its Cody-Waite path for `x`
+/// (2^-12 <= |x| <= [`FAST_LIMIT_F32`]; false for NaN).
+#[inline(always)]
+fn fast_path_f32(x: f32) -> bool {
+    (F32_SMALL..=FAST_LIMIT_F32).contains(&x.abs())
+}
+
+/// cos x by the operations of [`sincos_f32`]'s Cody-Waite path (the same
+/// reduction and [`sincos_kernel_f32`], so the same bits wherever that
+/// path is taken), with the quadrant chosen by bit selects instead of a
+/// `match`, so that a loop of them vectorizes.
+#[inline(always)]
+fn cos_fast_lane_f32(x: f32) -> f32 {
+    let t = x * F32_FRAC_2_PI + F32_MAGIC;
+    let q = t.to_bits();
+    let k = t - F32_MAGIC;
+    let r2 = (x - k * F32_PIO2_1) - k * F32_PIO2_2;
+    let (a, e1) = two_sum_f32(r2, -(k * F32_PIO2_3));
+    let (b, e2) = two_sum_f32(a, -(k * F32_PIO2_4));
+    let (r, lo) = two_sum_f32(b, (e1 + e2) - k * F32_PIO2_5);
+    let (s, c) = sincos_kernel_f32(r, lo);
+    // Quadrant q: cos = c, -s, -c, s (a negation is a flip of the sign bit).
+    let swap = (q & 1).wrapping_neg();
+    let bits = ((c.to_bits() & !swap) | (s.to_bits() & swap)) ^ (((q + 1) & 2) << 30);
+    f32::from_bits(bits)
+}
+
+/// cos x_i of every element, bit-identical to `sincos_f32(x_i).1`: the
+/// Cody-Waite path lane by lane in blocks of 4 (one SSE/NEON vector; the
+/// last block padded with 1.0), then [`sincos_f32`] itself for the rare
+/// elements outside that path (|x| < 2^-12, |x| > [`FAST_LIMIT_F32`], NaN,
+/// infinities). `f32` arithmetic only. Used by shoal-cpg for the outputs
+/// theta_i = x_i + r_i cos phi_i (eq. 3.4) of an f32 CPG.
+#[inline(always)]
+pub fn cos_block_f32<const N: usize>(x: &[f32; N]) -> [f32; N] {
+    let mut out = [0.0f32; N];
+    let mut slow = 0u32;
+    let mut i = 0;
+    while i < N {
+        let mut lane = [1.0f32; 4];
+        let m = (N - i).min(4);
+        lane[..m].copy_from_slice(&x[i..i + m]);
+        let mut c = [0.0f32; 4];
+        for (o, &v) in c.iter_mut().zip(&lane) {
+            *o = cos_fast_lane_f32(v);
+            slow |= u32::from(!fast_path_f32(v));
+        }
+        out[i..i + m].copy_from_slice(&c[..m]);
+        i += 4;
+    }
+    if slow != 0 {
+        for (o, &v) in out.iter_mut().zip(x) {
+            if !fast_path_f32(v) {
+                *o = sincos_f32(v).1;
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -27,5 +27,5 @@ pub mod kernel_f32;
 pub mod kernel_f64;
 
 pub use angle::{wrap_2pi, wrap_pi};
-pub use kernel_f32::{FAST_LIMIT_F32, sincos_f32};
+pub use kernel_f32::{FAST_LIMIT_F32, cos_block_f32, sincos_f32};
 pub use kernel_f64::{BLOCK, FAST_LIMIT, sincos, sincos_block};

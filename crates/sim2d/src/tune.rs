@@ -4,7 +4,7 @@
 //! speed table the transition layer loads.
 
 use rayon::prelude::*;
-use shoal_cpg::apso::{Apso, MAX_ITERATIONS, MAX_PARTICLES};
+use shoal_cpg::apso::{Apso, ApsoError, ApsoResult, ApsoSearch, MAX_ITERATIONS, MAX_PARTICLES};
 use shoal_cpg::{Provenance, SpeedRow, SpeedTable};
 
 use crate::board::SimTable;
@@ -63,6 +63,13 @@ impl Default for TuneSettings {
 }
 
 impl TuneSettings {
+    /// Sets the simulated seconds per evaluation, the first half of which
+    /// settles (as `shoal tune --duration` does).
+    pub fn set_duration(&mut self, duration: f64) {
+        self.duration = duration;
+        self.settle = duration / 2.0;
+    }
+
     /// Checks the frequencies (0.5 ..= 3.0 Hz, at least one) and the swarm
     /// size and iteration count (1 ..= the limits of `shoal_cpg::apso`),
     /// before any simulation runs.
@@ -77,6 +84,21 @@ impl TuneSettings {
                     format!("{f} Hz is outside [0.5, 3.0]"),
                 ));
             }
+        }
+        for (name, v) in [("duration", self.duration), ("settle", self.settle)] {
+            let max = crate::scenario::MAX_DURATION;
+            if !(v.is_finite() && v >= 0.0 && v <= max) {
+                return Err(SimError::param(
+                    name,
+                    format!("{v} s is outside [0, {max}]"),
+                ));
+            }
+        }
+        if self.settle >= self.duration {
+            return Err(SimError::param(
+                "settle",
+                "must be shorter than duration (the speed is measured after it)",
+            ));
         }
         for (name, v, max) in [
             ("particles", self.particles, MAX_PARTICLES),
@@ -225,20 +247,28 @@ pub fn search_amplitude_bounds(
     Ok((lo, hi.min(lim)))
 }
 
-/// Tunes every frequency (in parallel; results do not depend on the thread
-/// count). `progress` is called once per finished frequency. The amplitude
-/// bounds are [`search_amplitude_bounds`].
-pub fn tune(
-    params: &FishParams,
-    s: &TuneSettings,
-    progress: &(dyn Fn(usize) + Sync),
-) -> Result<Vec<TunedRow>, SimError> {
+/// One frequency's APSO search, made by [`searches`]: its particles are
+/// gaits at `freq`, their fitness the simulated speed ([`gait_speed`]).
+#[derive(Debug, Clone)]
+pub struct FrequencySearch {
+    /// Frequency, Hz.
+    pub freq: f64,
+    /// The search (section 3.2), waiting for its swarm's speeds.
+    pub search: ApsoSearch,
+}
+
+/// The searches of [`tune`], one per frequency in `s.freqs`, each over
+/// (R_1, R_2, R_3) in the amplitude bounds ([`search_amplitude_bounds`])
+/// and (varphi_12, varphi_13) in `s.bias_bounds`, with its own stream
+/// (seeded from `s.seed` and the frequency's index). Driving each to its
+/// end with [`gait_speed`] (in any order, on any machine) gives [`tune`]'s
+/// rows through [`tuned_row`].
+pub fn searches(params: &FishParams, s: &TuneSettings) -> Result<Vec<FrequencySearch>, SimError> {
     s.validate()?;
     let (alo, ahi) = search_amplitude_bounds(params, s)?;
     let (blo, bhi) = s.bias_bounds;
-    let rows: Result<Vec<TunedRow>, SimError> = s
-        .freqs
-        .par_iter()
+    s.freqs
+        .iter()
         .enumerate()
         .map(|(k, &freq)| {
             let mut apso = Apso::new(vec![
@@ -253,21 +283,46 @@ pub fn tune(
             // The simulator is deterministic: one measurement per particle.
             apso.repeats = 1;
             apso.seed = crate::camera::splitmix64(s.seed ^ crate::camera::splitmix64(k as u64));
-            let r = apso
+            let search = apso
+                .search()
+                .map_err(|e| SimError::Tune(Box::new(ApsoError::Settings(e))))?;
+            Ok(FrequencySearch { freq, search })
+        })
+        .collect()
+}
+
+/// The row of a finished search.
+pub fn tuned_row(freq: f64, r: &ApsoResult) -> TunedRow {
+    let p = &r.best_position;
+    TunedRow {
+        freq,
+        amplitudes: [p[0], p[1], p[2]],
+        biases: [p[3], p[4]],
+        speed: r.best_fitness,
+        history: r.history.iter().map(|h| h.best).collect(),
+    }
+}
+
+/// APSO gait tuning at every frequency of `s` (in parallel over the
+/// frequencies; each search's particles one after the other): the
+/// [`searches`] driven to their ends with [`gait_speed`]. `progress` is
+/// called with each frequency's index as it finishes.
+pub fn tune(
+    params: &FishParams,
+    s: &TuneSettings,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<TunedRow>, SimError> {
+    let all = searches(params, s)?;
+    all.into_par_iter()
+        .enumerate()
+        .map(|(k, FrequencySearch { freq, search })| {
+            let r = search
                 .run(|x: &[f64]| gait_speed(params, freq, x, s))
                 .map_err(|e| SimError::Tune(Box::new(e)))?;
             progress(k);
-            let p = &r.best_position;
-            Ok(TunedRow {
-                freq,
-                amplitudes: [p[0], p[1], p[2]],
-                biases: [p[3], p[4]],
-                speed: r.best_fitness,
-                history: r.history.iter().map(|h| h.best).collect(),
-            })
+            Ok(tuned_row(freq, &r))
         })
-        .collect();
-    rows
+        .collect()
 }
 
 /// The tuned rows as a speed table (provenance "tuned").

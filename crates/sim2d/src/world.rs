@@ -731,39 +731,55 @@ impl World {
 
     fn apply_fish_forces(&mut self, fi: usize, dt: f64) {
         let f = &mut self.fish[fi];
-        for h in f.bodies {
-            let rb = &mut self.bodies[h];
-            rb.reset_forces(false);
-            rb.reset_torques(false);
+        // The bodies' angles (one atan2 each) and angular velocities.
+        let mut angle = [0.0f64; 4];
+        let mut angvel = [0.0f64; 4];
+        for (k, &h) in f.bodies.iter().enumerate() {
+            let rb = &self.bodies[h];
+            angle[k] = rb.rotation().angle() as f64;
+            angvel[k] = rb.angvel() as f64;
         }
         // Servos (section 2.1) tracking the controller's theta_i.
         let targets = f.targets;
+        let mut drives: [Real; 3] = [0.0; 3];
         for (j, &target) in targets.iter().enumerate() {
-            let (parent, child) = (&self.bodies[f.bodies[j]], &self.bodies[f.bodies[j + 1]]);
-            let ang = wrap(child.rotation().angle() as f64 - parent.rotation().angle() as f64);
-            let spd = child.angvel() as f64 - parent.angvel() as f64;
+            let ang = wrap(angle[j + 1] - angle[j]);
+            let spd = angvel[j + 1] - angvel[j];
             // Servo works in the CPG's sign convention.
             let servo = &f.params.servos[j];
             let drive = servo.drive_torque(target, JOINT_SIGN * ang, JOINT_SIGN * spd);
             f.angles[j] = JOINT_SIGN * ang;
             f.torques[j] = drive - servo.back_emf_damping() * JOINT_SIGN * spd;
             // The back-EMF part is the multibody's implicit joint damping.
-            let t = (JOINT_SIGN * drive) as Real;
-            self.bodies[f.bodies[j + 1]].add_torque(t, true);
-            self.bodies[f.bodies[j]].add_torque(-t, true);
+            drives[j] = (JOINT_SIGN * drive) as Real;
         }
-        // Hydrodynamics per strip.
+        // Per body: its forces reset, the servo torques, then the
+        // hydrodynamic forces per strip, each added as soon as it is computed
+        // (adding a force changes neither the body's pose nor its velocities,
+        // which the next strips read). Per body, the forces and torques
+        // accumulate in the same order as when all servo torques were added
+        // first.
         let h = &f.params.hydro;
         let b = &f.params.body;
         let kappa = h.added_mass_folded;
         let first = !f.started;
         f.started = true;
         for k in 0..4 {
-            let rb = &self.bodies[f.bodies[k]];
+            let rb = &mut self.bodies[f.bodies[k]];
+            rb.reset_forces(false);
+            rb.reset_torques(false);
+            // Servo j drives link j + 1 against link j: body k gets
+            // +drive_{k-1}, then -drive_k (the order of the accumulation in
+            // f32 is that of the joints).
+            if k > 0 {
+                rb.add_torque(drives[k - 1], true);
+            }
+            if k < 3 {
+                rb.add_torque(-drives[k], true);
+            }
             let pose = *rb.position();
             let t = v2(pose.rotation.transform_vector(Vector::X));
             let n = [-t[1], t[0]];
-            let mut forces: Vec<(V2, V2)> = Vec::with_capacity(f.strips[k].strips.len() + 2);
             for (s, prev) in f.strips[k].strips.iter().zip(f.prev[k].iter_mut()) {
                 let p = pose.transform_point(Vector::new(s.x as Real, 0.0));
                 let v = v2(rb.velocity_at_point(p));
@@ -774,14 +790,14 @@ impl World {
                 }
                 prev.v = v;
                 prev.n = n;
-                forces.push((force, v2(p)));
+                rb.add_force_at_point(vr(force), p, true);
             }
             if k == 0 {
                 // Nose drag and the pectoral fins' lateral resistance.
                 let nose = pose.transform_point(Vector::new(b.head_length as Real, 0.0));
                 let v = v2(rb.velocity_at_point(nose));
                 let area = b.head_width * b.head_depth * std::f64::consts::FRAC_PI_4;
-                forces.push((hydro::nose_drag(h.rho, h.cd_nose, area, v, t), v2(nose)));
+                let fd = hydro::nose_drag(h.rho, h.cd_nose, area, v, t);
                 let pp = pose.transform_point(Vector::new(
                     (b.head_length - b.pectoral_position) as Real,
                     0.0,
@@ -792,18 +808,15 @@ impl World {
                     n,
                     -0.5 * h.rho * h.cn_pectoral * b.pectoral_area * vn.abs() * vn,
                 );
-                forces.push((fp, v2(pp)));
+                rb.add_force_at_point(vr(fd), nose, true);
+                rb.add_force_at_point(vr(fp), pp, true);
             }
             if k == 3 {
                 let te = pose
                     .transform_point(Vector::new((-b.link_lengths[2] - b.fin_chord) as Real, 0.0));
                 let v = v2(rb.velocity_at_point(te));
                 let fl = hydro::lighthill_force(h.rho, b.fin_span_tip, h.c_tail, v, t, n);
-                forces.push((fl, v2(te)));
-            }
-            let rb = &mut self.bodies[f.bodies[k]];
-            for (force, p) in forces {
-                rb.add_force_at_point(vr(force), vr(p), true);
+                rb.add_force_at_point(vr(fl), te, true);
             }
         }
     }

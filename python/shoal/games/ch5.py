@@ -22,7 +22,7 @@ or a sequence of names and ``(u, p, q)`` triples.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple, TypedDict, Union
+from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -347,6 +347,16 @@ class FermiResult:
     stage_games: int
 
 
+def _etas(etas: Optional[Sequence[float]]) -> List[float]:
+    try:
+        e = [float(v) for v in (thesis_etas() if etas is None else etas)]
+    except (TypeError, ValueError) as err:
+        raise ParameterError(f"etas must be a sequence of numbers: {err}") from None
+    if not e:
+        raise ParameterError("etas is empty")
+    return e
+
+
 def fermi_sweep(
     etas: Optional[Sequence[float]] = None,
     runs: Optional[int] = None,
@@ -362,6 +372,12 @@ def fermi_sweep(
     k_max: Optional[float] = None,
     max_games: Optional[int] = None,
     fixed_games: Optional[int] = None,
+    *,
+    client: Optional[Any] = None,
+    store: Optional[str] = None,
+    unit_runs: Optional[int] = None,
+    threads: Optional[int] = None,
+    progress: bool = True,
 ) -> FermiResult:
     """The Fermi process of section 5.3 swept over eta (parallel, seeded per run).
 
@@ -371,16 +387,24 @@ def fermi_sweep(
     runs until absorption capped at 10^7 games (``fixed_games``: exactly
     that many). Limits (``shoal_games::limits``, checked before any work):
     population <= 2^20, 1 <= max_games, fixed_games <= 10^9, runs <= 2^40,
-    etas x runs x fixed_games <= 10^12."""
-    try:
-        e = [float(v) for v in (thesis_etas() if etas is None else etas)]
-    except (TypeError, ValueError) as err:
-        raise ParameterError(f"etas must be a sequence of numbers: {err}") from None
-    if not e:
-        raise ParameterError("etas is empty")
+    etas x runs x fixed_games <= 10^12.
+
+    With ``client`` (a ``dask.distributed.Client``) or ``store`` (a
+    directory), the sweep runs in units of (eta, ``unit_runs`` runs) on the
+    cluster (or on ``threads`` threads here), stored and resumable
+    (:func:`shoal.distributed.fermi_sweep`, same bits)."""
+    kw: Dict[str, Any] = dict(b=b, c=c, m=m, population=population, beta=beta, k0=k0, k_min=k_min,
+                              k_max=k_max, max_games=max_games, fixed_games=fixed_games)
+    if client is not None or store is not None:
+        from ..distributed import fermi_sweep as distributed_fermi_sweep
+
+        return distributed_fermi_sweep(etas, runs, seed, strategies, **kw, client=client, store=store,
+                                       unit_runs=unit_runs, threads=threads, progress=progress)
+    if unit_runs is not None or threads is not None:
+        raise ParameterError("unit_runs and threads need a client or a store (they size a distributed sweep)")
     d = _shoal.games_fermi_sweep(
         _spec(strategies),
-        e,
+        _etas(etas),
         b=b,
         c=c,
         m=_m(m),

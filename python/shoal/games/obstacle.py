@@ -26,6 +26,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _shoal
+from ..errors import ParameterError
 
 if TYPE_CHECKING:
     from .._shoal import ChangedTaskCase, FixedTaskCase, ObstacleFit, ObstacleRunRecord, ObstacleTrace
@@ -284,6 +285,10 @@ def sweep(
     seed: int = 0,
     beta: float = BETA,
     threads: Optional[int] = None,
+    client: Optional[Any] = None,
+    store: Optional[str] = None,
+    unit_runs: Optional[int] = None,
+    progress: bool = True,
 ) -> SweepResult:
     """The statistical sweep of section 6.4.2 over N x lambda x T/N.
 
@@ -293,7 +298,32 @@ def sweep(
     ``total_tasks`` describe the run. The defaults are the thesis's sweep
     (1.08e9 tasks). Limits as :func:`run`, plus at most 2^20 points and
     points x runs <= 2^24.
+
+    With ``client`` (a ``dask.distributed.Client``) or ``store`` (a
+    directory), the sweep runs in units of (point, ``unit_runs`` runs) on
+    the cluster (or on ``threads`` threads here), stored and resumable
+    (:func:`shoal.distributed.obstacle_sweep`, same bits); ``progress``
+    shows its bar. Without either, one native call, as ever.
     """
+    if client is not None or store is not None:
+        from ..distributed import obstacle_sweep
+
+        return obstacle_sweep(
+            ns,
+            lambdas,
+            threshold_fracs,
+            tasks=tasks,
+            runs=runs,
+            seed=seed,
+            beta=beta,
+            client=client,
+            store=store,
+            unit_runs=unit_runs,
+            threads=threads,
+            progress=progress,
+        )
+    if unit_runs is not None:
+        raise ParameterError("unit_runs needs a client or a store (it sizes the units of a distributed sweep)")
     raw = _shoal.obstacle_sweep(
         [int(n) for n in ns],
         [float(x) for x in lambdas],
@@ -304,6 +334,13 @@ def sweep(
         beta=beta,
         threads=threads,
     )
+    return _shape_sweep(raw, ns, lambdas, threshold_fracs)
+
+
+def _shape_sweep(
+    raw: Any, ns: Sequence[int], lambdas: Sequence[float], threshold_fracs: Sequence[float]
+) -> SweepResult:
+    """The native sweep dict with its arrays in the grid's shape."""
     shape = (len(ns), len(lambdas), len(threshold_fracs))
     out = {k: v.reshape(shape) if isinstance(v, np.ndarray) else v for k, v in raw.items()}
     out["ns"] = np.asarray(ns)

@@ -20,7 +20,7 @@
  * every target (the largest layout is a 64-bit host's; a 32-bit target
  * leaves some words unused); checked at compile time.
  */
-#define SHOAL_FISH_WORDS 235
+#define SHOAL_FISH_WORDS 237
 
 /**
  * Capacity of the speed table (rows); the library uses the thesis's table.

@@ -31,7 +31,7 @@ use shoal_link::{AckResult, DecoderStats, MAX_WIRE};
 /// Size of a `ShoalFish` in 64-bit words. Enough for the controller on
 /// every target (the largest layout is a 64-bit host's; a 32-bit target
 /// leaves some words unused); checked at compile time.
-pub const SHOAL_FISH_WORDS: usize = 235;
+pub const SHOAL_FISH_WORDS: usize = 237;
 /// Capacity of the speed table (rows); the library uses the thesis's table.
 pub const SHOAL_FISH_ROWS: usize = 16;
 /// Most formation neighbours of `shoal_fish_set_coupling`.

@@ -54,7 +54,7 @@ const MAGIC: f64 = (1u64 << 52) as f64;
 /// round(x) (nearest, ties to even) for x in [0, 2^52], exactly, by the
 /// 2^52 trick: three instructions instead of a saturating float-to-int cast.
 #[inline]
-fn to_int_nearest(x: f64) -> u64 {
+pub(crate) fn to_int_nearest(x: f64) -> u64 {
     (x + MAGIC).to_bits() - MAGIC.to_bits()
 }
 
@@ -81,6 +81,15 @@ impl UpdateRate {
     /// The value of lambda.
     pub fn get(&self) -> f64 {
         self.lambda
+    }
+
+    /// Eq. (6.4) on a bare personality: `r lambda + s (1 - lambda)`, r = 1
+    /// on success, clamped to `[MIN_PERSONALITY, 1]` (the one formula of
+    /// [`ObstacleFish::reinforce`]).
+    #[inline]
+    pub(crate) fn update(&self, s: f64, success: bool) -> f64 {
+        let r = if success { self.lambda } else { 0.0 };
+        (r + s * self.keep).clamp(MIN_PERSONALITY, 1.0)
     }
 }
 
@@ -126,7 +135,7 @@ impl ObstacleFish {
     }
 
     #[inline]
-    fn from_valid(s: f64) -> Self {
+    pub(crate) fn from_valid(s: f64) -> Self {
         Self {
             s,
             weight: to_int_nearest(s * WEIGHT_ONE as f64),
@@ -232,9 +241,7 @@ impl ObstacleFish {
     /// r = 1 on success, 0 on failure (clamped to (0, 1] against rounding).
     #[inline]
     pub fn reinforce(&mut self, success: bool, rate: UpdateRate) {
-        let r = if success { rate.lambda } else { 0.0 };
-        let s = (r + self.s * rate.keep).clamp(MIN_PERSONALITY, 1.0);
-        *self = Self::from_valid(s);
+        *self = Self::from_valid(rate.update(self.s, success));
     }
 
     /// After a task: only the initiator updates its personality (eq. 6.4).

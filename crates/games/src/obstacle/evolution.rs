@@ -37,11 +37,12 @@ use alloc::string::ToString;
 use alloc::vec;
 use alloc::vec::Vec;
 
+use rand_xoshiro::Xoshiro256PlusPlus;
 use rand_xoshiro::rand_core::Rng;
 
-use super::agent::{ObstacleFish, Role, UpdateRate};
+use super::agent::{FOLLOW_ONE, ObstacleFish, Role, UpdateRate, WEIGHT_ONE, to_int_nearest};
 use super::task::{
-    THESIS_BETA, check_beta, check_group_size, check_threshold, success_probability,
+    BOLD_ABOVE, THESIS_BETA, check_beta, check_group_size, check_threshold, success_probability,
 };
 use crate::GamesError;
 
@@ -535,11 +536,10 @@ impl Evolution {
         fish
     }
 
-    /// Convenience: the [`RunSummary`] of one run.
+    /// Convenience: the [`RunSummary`] of one run (the same as [`Evolution::run`]
+    /// with a [`SummaryObserver`], by a faster engine: [`Evolution::summary_of`]).
     pub fn summary<R: Rng>(&self, rng: &mut R) -> RunSummary {
-        let mut obs = SummaryObserver::new();
-        self.run(rng, &mut obs);
-        obs.summary()
+        self.summary_of(rng)
     }
 
     /// Convenience: the full [`Trace`] of one run.
@@ -706,6 +706,386 @@ impl Evolution {
         }
         fish
     }
+}
+
+/// One run of the summary engine ([`Evolution::summary`],
+/// [`Evolution::summary_pair`]): the same draws in the same order as
+/// [`Evolution::run_on`] and the same integer arithmetic, on a layout made
+/// for the loop: personalities, follow thresholds and the *prefix sums* of
+/// the initiation weights in separate arrays. The initiator is the number
+/// of prefix sums `<= floor(u W)`: independent compares (a branch-free
+/// binary search for large N) instead of a chain of N dependent additions;
+/// the one changed weight per task is added to the prefix sums from the
+/// initiator on (independent additions).
+struct Lane {
+    s: Vec<f64>,
+    follow: Vec<u64>,
+    /// N > [`BINARY_SEARCH_ABOVE`]: prefix sums kept, binary search.
+    binary: bool,
+    /// The weights (small N) or their prefix sums (large N; the other empty).
+    weights: Vec<u64>,
+    prefix: Vec<u64>,
+    wsum: u64,
+    n_b: u32,
+    sum_n_c: u64,
+    sum_n_b: u64,
+    successes: u64,
+    weight: u128,
+}
+
+/// Above this group size the initiator is found by binary search.
+const BINARY_SEARCH_ABOVE: usize = 1000;
+
+impl Lane {
+    fn new(initial: &[ObstacleFish]) -> Self {
+        let binary = initial.len() > BINARY_SEARCH_ABOVE;
+        let mut cum = 0u64;
+        let prefix: Vec<u64> = initial
+            .iter()
+            .map(|f| {
+                cum += f.weight();
+                cum
+            })
+            .collect();
+        let weights = initial.iter().map(ObstacleFish::weight).collect();
+        let (weights, prefix) = if binary {
+            (Vec::new(), prefix)
+        } else {
+            (weights, Vec::new())
+        };
+        Self {
+            s: initial.iter().map(ObstacleFish::personality).collect(),
+            follow: initial.iter().map(ObstacleFish::follow_threshold).collect(),
+            binary,
+            weights,
+            prefix,
+            wsum: cum,
+            n_b: initial.iter().map(|f| u32::from(f.is_bold())).sum(),
+            sum_n_c: 0,
+            sum_n_b: 0,
+            successes: 0,
+            weight: 0,
+        }
+    }
+
+    /// One task (section 6.2.1), exactly as in [`Evolution::run_on`].
+    #[inline(always)]
+    fn task<R: Rng>(&mut self, rng: &mut R, succ: &[u64], rate: UpdateRate) {
+        let n = self.s.len();
+        let wsum = self.wsum;
+        // Initiator: one 53-bit uniform against the weights; the number of
+        // prefix sums <= floor(u W) (they are non-decreasing, and the last,
+        // W, is above the target).
+        let u = rng.next_u64() >> 11;
+        let i = if wsum >= INT_WEIGHT_FLOOR {
+            let target = ((u128::from(u) * u128::from(wsum)) >> 53) as u64;
+            if self.binary {
+                let p = &self.prefix[..];
+                let mut base = 0usize;
+                let mut size = n;
+                while size > 1 {
+                    let half = size / 2;
+                    let mid = base + half;
+                    base = if p[mid - 1] <= target { mid } else { base };
+                    size -= half;
+                }
+                base + usize::from(p[base] <= target)
+            } else {
+                // Small groups: the running sum of the weights (N
+                // additions beat the upkeep of the prefix sums).
+                let mut cum = 0u64;
+                let mut idx = 0usize;
+                for &w in &self.weights {
+                    cum += w;
+                    idx += usize::from(cum <= target);
+                }
+                idx
+            }
+        } else {
+            initiator_f64_s(&self.s, u)
+        };
+        // Followers: two fish per 64-bit draw; the initiator's threshold is
+        // zeroed for the task (recomputed below).
+        self.follow[i] = 0;
+        let mut n_c = 1u32;
+        let mut pairs = self.follow.chunks_exact(2);
+        for pair in &mut pairs {
+            let x = rng.next_u64();
+            n_c += u32::from(u64::from(x as u32) < pair[0])
+                + u32::from(u64::from((x >> 32) as u32) < pair[1]);
+        }
+        if let [last] = pairs.remainder() {
+            let x = (rng.next_u64() >> 32) as u32;
+            n_c += u32::from(u64::from(x) < *last);
+        }
+        let success = (rng.next_u64() >> 11) < succ[n_c as usize];
+        // Eq. (6.4) for the initiator.
+        let old = self.s[i];
+        let new = rate.update(old, success);
+        self.s[i] = new;
+        self.follow[i] = to_int_nearest((1.0 - new) * FOLLOW_ONE as f64);
+        let w_new = to_int_nearest(new * WEIGHT_ONE as f64);
+        let w_old = to_int_nearest(old * WEIGHT_ONE as f64);
+        self.wsum = self.wsum - w_old + w_new;
+        if self.binary {
+            let delta = w_new.wrapping_sub(w_old);
+            for w in &mut self.prefix[i..] {
+                *w = w.wrapping_add(delta);
+            }
+        } else {
+            self.weights[i] = w_new;
+        }
+        self.n_b = self.n_b - u32::from(old > BOLD_ABOVE) + u32::from(new > BOLD_ABOVE);
+        self.sum_n_c += u64::from(n_c);
+        self.sum_n_b += u64::from(self.n_b);
+        self.successes += u64::from(success);
+        self.weight += u128::from(self.wsum);
+    }
+
+    fn summary(&self, tasks: u64) -> RunSummary {
+        SummaryObserver {
+            tasks,
+            n_c: self.sum_n_c,
+            n_b: self.sum_n_b,
+            successes: self.successes,
+            weight: self.weight,
+            n: self.s.len(),
+        }
+        .summary()
+    }
+}
+
+impl Evolution {
+    /// Calls `f` once per task with the success table
+    /// `round(f(n_C, T) 2^53)` (n_C = 0..=N) of the task's threshold;
+    /// returns the number of tasks.
+    #[inline(always)]
+    fn each_task(&self, mut f: impl FnMut(&[u64])) -> u64 {
+        let mut succ = vec![0u64; self.n() + 1];
+        let segs = self.schedule.segments();
+        let mut done = 0u64;
+        for (idx, &(start, t)) in segs.iter().enumerate() {
+            if start > self.tasks {
+                break;
+            }
+            let end = segs
+                .get(idx + 1)
+                .map_or(self.tasks, |&(next, _)| (next - 1).min(self.tasks));
+            for (c, slot) in succ.iter_mut().enumerate() {
+                let f = success_probability(c as f64, t, self.beta);
+                *slot = (f * (1u64 << 53) as f64 + 0.5) as u64;
+            }
+            for _ in start..=end {
+                f(&succ);
+            }
+            done += end + 1 - start;
+        }
+        done
+    }
+
+    /// The [`RunSummary`] of one run on the stream `rng`, taken by value
+    /// (its state then stays in registers): bit for bit
+    /// [`Evolution::summary`].
+    pub fn summary_of<R: Rng>(&self, mut rng: R) -> RunSummary {
+        let mut lane = Lane::new(&self.initial);
+        let rate = self.rate;
+        let tasks = self.each_task(|succ| lane.task(&mut rng, succ, rate));
+        lane.summary(tasks)
+    }
+
+    /// The [`RunSummary`] of two independent runs, on the streams `a` and
+    /// `b`, computed together: task k of both runs is done before task
+    /// k + 1 of either, so the dependency chains of the two runs (generator
+    /// state, initiator search, eq. 6.4) overlap in the processor. Each
+    /// result is bit for bit [`Evolution::summary`] of its stream.
+    pub fn summary_pair<R: Rng>(&self, mut a: R, mut b: R) -> [RunSummary; 2] {
+        let mut la = Lane::new(&self.initial);
+        let mut lb = Lane::new(&self.initial);
+        let rate = self.rate;
+        let tasks = self.each_task(|succ| {
+            la.task(&mut a, succ, rate);
+            lb.task(&mut b, succ, rate);
+        });
+        [la.summary(tasks), lb.summary(tasks)]
+    }
+}
+
+/// Lanes of [`Evolution::summary_lanes`]: runs of one point computed side
+/// by side, one lane per run.
+const LANES: usize = 4;
+
+/// Above this group size the lanes are not used (the running sums of the
+/// weights, up to N 2^52, must stay below 2^63 for the signed compares).
+const LANES_MAX_FISH: usize = 2047;
+
+type W4 = [u64; LANES];
+
+/// xoshiro256++ (the generator of [`crate::obstacle::montecarlo::unit_rng`])
+/// on `LANES` independent states, word-major (`st[word][lane]`): the same
+/// outputs as `Xoshiro256PlusPlus::next_u64` of each lane, computed as
+/// vector operations.
+#[inline(always)]
+fn next4(st: &mut [W4; 4]) -> W4 {
+    let mut r = [0u64; LANES];
+    for l in 0..LANES {
+        r[l] = st[0][l]
+            .wrapping_add(st[3][l])
+            .rotate_left(23)
+            .wrapping_add(st[0][l]);
+        let t = st[1][l] << 17;
+        st[2][l] ^= st[0][l];
+        st[3][l] ^= st[1][l];
+        st[1][l] ^= st[2][l];
+        st[0][l] ^= st[3][l];
+        st[2][l] ^= t;
+        st[3][l] = st[3][l].rotate_left(45);
+    }
+    r
+}
+
+impl Evolution {
+    /// The [`RunSummary`] of four independent runs of this point, on the
+    /// streams `rngs`, computed in lock step: every task draws the same
+    /// number of outputs (1 + ceil(N/2) + 1) in every run, so the four
+    /// generators, the four initiator searches and the four follower
+    /// counts are vector operations (AVX2 when the CPU has it, detected at
+    /// run time). Each result is bit for bit [`Evolution::summary`] of its
+    /// stream. Falls back to one run at a time above 2047 fish.
+    pub fn summary_lanes(&self, rngs: [Xoshiro256PlusPlus; LANES]) -> [RunSummary; LANES] {
+        if self.n() > LANES_MAX_FISH {
+            return rngs.map(|r| self.summary_of(r));
+        }
+        let mut st = [[0u64; LANES]; 4];
+        for (l, r) in rngs.iter().enumerate() {
+            let bytes = r.state();
+            for (w, word) in st.iter_mut().enumerate() {
+                let mut b = [0u8; 8];
+                b.copy_from_slice(&bytes[8 * w..8 * w + 8]);
+                word[l] = u64::from_le_bytes(b);
+            }
+        }
+        self.lanes_body(st)
+    }
+
+    /// The lock-step engine of [`Self::summary_lanes`] (fish-major arrays,
+    /// lanes inner), the same draws and arithmetic as [`Lane::task`].
+    #[inline(always)]
+    fn lanes_body(&self, mut st: [W4; 4]) -> [RunSummary; LANES] {
+        let n = self.n();
+        let rate = self.rate;
+        let init = &self.initial;
+        let mut s: Vec<[f64; LANES]> = init.iter().map(|f| [f.personality(); LANES]).collect();
+        let mut thr: Vec<W4> = init.iter().map(|f| [f.follow_threshold(); LANES]).collect();
+        let mut w: Vec<W4> = init.iter().map(|f| [f.weight(); LANES]).collect();
+        let mut wsum = [init.iter().map(ObstacleFish::weight).sum::<u64>(); LANES];
+        let mut n_b = [init.iter().map(|f| u32::from(f.is_bold())).sum::<u32>(); LANES];
+        let mut sum_n_c = [0u64; LANES];
+        let mut sum_n_b = [0u64; LANES];
+        let mut successes = [0u64; LANES];
+        let mut weight = [0u128; LANES];
+        let pairs = n / 2;
+        let odd = n % 2 == 1;
+        let tasks = self.each_task(|succ| {
+            // Initiators: one 53-bit uniform per lane against its weights.
+            let x = next4(&mut st);
+            let mut target = [0u64; LANES];
+            let mut cold = false;
+            for l in 0..LANES {
+                let u = x[l] >> 11;
+                target[l] = ((u128::from(u) * u128::from(wsum[l])) >> 53) as u64;
+                cold |= wsum[l] < INT_WEIGHT_FLOOR;
+            }
+            let mut cum = [0u64; LANES];
+            let mut idx = [0u64; LANES];
+            for wj in &w {
+                for l in 0..LANES {
+                    cum[l] += wj[l];
+                    // cum <= target (both below 2^63): the sign of
+                    // cum - target - 1, without a compare (SSE2 has no
+                    // 64-bit compare; subtraction and shift vectorise).
+                    idx[l] += cum[l].wrapping_sub(target[l] + 1) >> 63;
+                }
+            }
+            let mut ini = [0usize; LANES];
+            for l in 0..LANES {
+                ini[l] = idx[l] as usize;
+            }
+            if cold {
+                for l in 0..LANES {
+                    if wsum[l] < INT_WEIGHT_FLOOR {
+                        let sl: Vec<f64> = s.iter().map(|v| v[l]).collect();
+                        ini[l] = initiator_f64_s(&sl, x[l] >> 11);
+                    }
+                }
+            }
+            for l in 0..LANES {
+                thr[ini[l]][l] = 0;
+            }
+            // Followers: two fish per output in every lane.
+            let mut nc = [1u64; LANES];
+            for j in 0..pairs {
+                let x = next4(&mut st);
+                let (a, b) = (&thr[2 * j], &thr[2 * j + 1]);
+                for l in 0..LANES {
+                    let lo = x[l] & 0xFFFF_FFFF;
+                    let hi = x[l] >> 32;
+                    // lo < a (both at most 2^32): the sign of lo - a.
+                    nc[l] += (lo.wrapping_sub(a[l]) >> 63) + (hi.wrapping_sub(b[l]) >> 63);
+                }
+            }
+            if odd {
+                let x = next4(&mut st);
+                let a = &thr[n - 1];
+                for l in 0..LANES {
+                    nc[l] += (x[l] >> 32).wrapping_sub(a[l]) >> 63;
+                }
+            }
+            let x = next4(&mut st);
+            for l in 0..LANES {
+                let i = ini[l];
+                let success = (x[l] >> 11) < succ[nc[l] as usize];
+                let old = s[i][l];
+                let new = rate.update(old, success);
+                s[i][l] = new;
+                thr[i][l] = to_int_nearest((1.0 - new) * FOLLOW_ONE as f64);
+                let w_new = to_int_nearest(new * WEIGHT_ONE as f64);
+                let w_old = w[i][l];
+                w[i][l] = w_new;
+                wsum[l] = wsum[l] - w_old + w_new;
+                n_b[l] = n_b[l] - u32::from(old > BOLD_ABOVE) + u32::from(new > BOLD_ABOVE);
+                sum_n_c[l] += nc[l];
+                sum_n_b[l] += u64::from(n_b[l]);
+                successes[l] += u64::from(success);
+                weight[l] += u128::from(wsum[l]);
+            }
+        });
+        core::array::from_fn(|l| {
+            SummaryObserver {
+                tasks,
+                n_c: sum_n_c[l],
+                n_b: sum_n_b[l],
+                successes: successes[l],
+                weight: weight[l],
+                n,
+            }
+            .summary()
+        })
+    }
+}
+
+/// [`initiator_f64`] on bare personalities.
+#[cold]
+fn initiator_f64_s(s: &[f64], u53: u64) -> usize {
+    let total: f64 = s.iter().sum();
+    let target = u53 as f64 * (1.0 / (1u64 << 53) as f64) * total;
+    let mut cum = 0.0;
+    for (j, &x) in s.iter().enumerate() {
+        cum += x;
+        if target < cum {
+            return j;
+        }
+    }
+    s.len() - 1
 }
 
 #[inline]

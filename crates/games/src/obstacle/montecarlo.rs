@@ -35,7 +35,25 @@ pub fn unit_rng(seed: u64, point: u64, run: u64) -> Xoshiro256PlusPlus {
 
 /// One unit of work: run `run` of point `point`.
 pub fn run_unit(evolution: &Evolution, seed: u64, point: u64, run: u64) -> RunSummary {
-    evolution.summary(&mut unit_rng(seed, point, run))
+    evolution.summary_of(unit_rng(seed, point, run))
+}
+
+/// Runs computed together by [`run_units`] (the lanes of
+/// [`Evolution::summary_lanes`]).
+pub const LANES: u64 = 4;
+
+/// Runs `first .. first + out.len()` of point `point` (at most [`LANES`]
+/// of them), the same as [`run_unit`] for each, into `out`: four runs are
+/// computed in lock step ([`Evolution::summary_lanes`]), fewer one by one.
+pub fn run_units(evolution: &Evolution, seed: u64, point: u64, first: u64, out: &mut [RunSummary]) {
+    if out.len() == LANES as usize {
+        let rngs = core::array::from_fn(|k| unit_rng(seed, point, first + k as u64));
+        out.copy_from_slice(&evolution.summary_lanes(rngs));
+    } else {
+        for (k, slot) in out.iter_mut().enumerate() {
+            *slot = evolution.summary_of(unit_rng(seed, point, first + k as u64));
+        }
+    }
 }
 
 /// Progress and cancellation hooks for long sweeps (CLI progress bar,
@@ -271,26 +289,33 @@ pub fn run_sweep(
     check_sweep(points, runs, control.threads)?;
     let start = Instant::now();
     let job = || -> Result<(Vec<RunSummary>, usize), GamesError> {
-        let units = points.len() as u64 * runs;
-        let out: Vec<Option<RunSummary>> = (0..units)
+        // Jobs of up to LANES consecutive runs of one point, computed in
+        // lock step ([`run_units`]); the results come back in (point, run)
+        // order whatever the thread count.
+        let per_point = runs.div_ceil(LANES);
+        let jobs = points.len() as u64 * per_point;
+        let out: Vec<Option<([RunSummary; LANES as usize], usize)>> = (0..jobs)
             .into_par_iter()
-            .map(|u| {
+            .map(|j| {
                 if control.cancel.is_some_and(|c| c.load(Ordering::Relaxed)) {
                     return None;
                 }
-                let (p, r) = (u / runs, u % runs);
-                let s = run_unit(&points[p as usize], seed, p, r);
+                let (p, first) = (j / per_point, (j % per_point) * LANES);
+                let count = (runs - first).min(LANES) as usize;
+                let mut block = [RunSummary::default(); LANES as usize];
+                run_units(&points[p as usize], seed, p, first, &mut block[..count]);
                 if let Some(pr) = control.progress {
-                    pr.fetch_add(1, Ordering::Relaxed);
+                    pr.fetch_add(count as u64, Ordering::Relaxed);
                 }
-                Some(s)
+                Some((block, count))
             })
             .collect();
-        let out: Option<Vec<RunSummary>> = out.into_iter().collect();
-        Ok((
-            out.ok_or(GamesError::Cancelled)?,
-            rayon::current_num_threads(),
-        ))
+        let mut flat = Vec::with_capacity((points.len() as u64 * runs) as usize);
+        for o in out {
+            let (block, count) = o.ok_or(GamesError::Cancelled)?;
+            flat.extend_from_slice(&block[..count]);
+        }
+        Ok((flat, rayon::current_num_threads()))
     };
     let (summaries, threads) = match control.threads {
         Some(t) => rayon::ThreadPoolBuilder::new()
