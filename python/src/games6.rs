@@ -316,11 +316,7 @@ fn obstacle_sweep_unit<'py>(
             "runs {start}..{end} must be a non-empty range within 0..{runs}"
         )));
     }
-    let summaries = py.detach(|| {
-        (start..end)
-            .map(|r| montecarlo::run_unit(ev, seed, point, r))
-            .collect::<Vec<_>>()
-    });
+    let summaries = py.detach(|| montecarlo::run_range(ev, seed, point, start..end));
     let d = PyDict::new(py);
     d.set_item(
         "tasks",

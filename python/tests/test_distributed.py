@@ -230,6 +230,24 @@ def test_local_store_without_a_client(tmp_path: Path, in_process_sweep: Dict[str
     assert reports[-1].workers == 0 and reports[-1].threads == 2
 
 
+def test_packed_units_span_points_and_split_them(
+    monkeypatch: pytest.MonkeyPatch, cluster: Dict[str, Any], in_process_sweep: Dict[str, Any]
+) -> None:
+    # A run costs 2000 x (N + 8) work units here: 20 000 to 36 000.
+    monkeypatch.setattr(sd.sweeps, "OBSTACLE_UNIT_WORK", 150_000)
+    packed = sd.sweeps._pack([n for n in GRID["ns"] for _ in GRID["lambdas"] for _ in GRID["threshold_fracs"]],
+                             SWEEP["tasks"], SWEEP["runs"], None)
+    assert any(len({p for p, _, _ in u}) > 1 for u in packed), "no unit spans two points"
+    assert len(packed) > 12, "no point is split"
+    flat = [(p, r) for u in packed for p, s, e in u for r in range(s, e)]
+    assert flat == [(p, r) for p in range(12) for r in range(30)]
+    reports: List[sd.RunReport] = []
+    got = sd.obstacle_sweep(**GRID, **SWEEP, beta=obstacle.BETA, client=cluster["client"], progress=False,
+                            on_report=reports.append)
+    assert reports[-1].units == len(packed)
+    _same(_no_timing(dict(got)), _no_timing(in_process_sweep))
+
+
 def test_ctrl_c_on_the_command_line_then_resume(cluster: Dict[str, Any], tmp_path: Path) -> None:
     out1, out2 = tmp_path / "a.json", tmp_path / "b.json"
     store = tmp_path / "store"
@@ -348,3 +366,16 @@ def test_a_lost_scheduler_is_a_one_line_error(tmp_path: Path) -> None:
                        capture_output=True, timeout=300)
     assert r.returncode == 1, r.stderr
     assert r.stderr.startswith(b"shoal.distributed: error:") and b"Traceback" not in r.stderr
+
+
+def test_progress_bar_counts_units_from_the_store(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    kw: Dict[str, Any] = dict(ns=(3,), lambdas=(0.5,), threshold_fracs=(0.5,), tasks=200, runs=6, beta=obstacle.BETA,
+                              store=tmp_path, unit_runs=2)
+    sd.obstacle_sweep(**kw, progress=True)
+    err = capsys.readouterr().err
+    assert "obstacle-sweep" in err and "3/3" in err, err
+    sd.obstacle_sweep(**kw, progress=True)
+    err = capsys.readouterr().err
+    assert "3/3" in err and "0/3" not in err, err  # starts at the 3 stored units
+    sd.obstacle_sweep(**kw, progress=False)
+    assert capsys.readouterr().err == ""

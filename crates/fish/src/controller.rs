@@ -368,7 +368,7 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
         }
         let tx_len = self.link.drain(tx);
         Tick {
-            angles: self.cpg.state().theta(),
+            angles: self.cpg.theta(),
             tx_len,
         }
     }
@@ -387,8 +387,10 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
             self.steps += 1;
             let correction = self.correction(t);
             self.cpg.advance(self.dt, &[correction, zero(), zero()]);
-            let s = self.cpg.state();
-            if s.phi[0] >= self.wrap_at || s.phi[0] < zero() {
+            // The getters read the CPG's own layout (`state()` would
+            // convert all of it: ~100 instructions a call on the fish).
+            let phi0 = self.cpg.phases()[0];
+            if phi0 >= self.wrap_at || phi0 < zero() {
                 self.cpg.wrap_phases();
             }
         }
@@ -407,7 +409,7 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
         };
         let (ss, sc, m) = self.neighbours.sums(t_us, c.estimator);
         self.neighbours_heard = m as u8;
-        let own = <T as shoal_formation::LawFloat>::sincos(self.cpg.state().phi[0]);
+        let own = <T as shoal_formation::LawFloat>::sincos(self.cpg.phases()[0]);
         let u = c.law.coupling_from_sums([own.0, own.1], ss, sc);
         self.last_correction = u;
         u
@@ -434,8 +436,7 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
                     .saturating_add(ph)
                     .saturating_add(off);
             }
-            let s = self.cpg.state();
-            let raw = quantize16(phase16(s.phi[0]), self.cfg.phase_bits);
+            let raw = quantize16(phase16(self.cpg.phases()[0]), self.cfg.phase_bits);
             let nu = steps_of(self.cmd_nu, FreqCoarse::STEPS, 0, 255) as u8;
             let m = Message::Phase(Phase {
                 phase: Phase16(raw),
@@ -446,16 +447,15 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
     }
 
     fn feedback(&self, now: u64) -> Feedback {
-        let s = self.cpg.state();
-        let th = s.theta();
+        let th = self.cpg.theta();
         let angle =
             |v: T| Angle(steps_of(v, Angle::STEPS, i16::MIN.into(), i16::MAX.into()) as i16);
-        let nu = s.dphi[0] / <T as num_traits::FloatConst>::TAU();
+        let nu = self.cpg.phase_velocities()[0] / <T as num_traits::FloatConst>::TAU();
         Feedback {
             t_ms: (now / 1000) as u32,
-            phase: Phase16(phase16(s.phi[0])),
+            phase: Phase16(phase16(self.cpg.phases()[0])),
             nu: Freq(steps_of(nu, Freq::STEPS, 0, u16::MAX.into()) as u16),
-            x: angle(s.x[0]),
+            x: angle(self.cpg.offsets()[0]),
             theta: [angle(th[0]), angle(th[1]), angle(th[2])],
             mode: self.mode,
         }

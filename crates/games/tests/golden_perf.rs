@@ -409,3 +409,15 @@ const GOLDEN: &[(&str, u64)] = &[
     ("trace_n5", 0x5e57a432b3942c87),
     ("trace_shy", 0x0fa503ba893497bf),
 ];
+
+#[test]
+fn run_range_equals_run_unit_for_any_range() {
+    use shoal_games::obstacle::evolution::Evolution;
+    use shoal_games::obstacle::montecarlo::{run_range, run_unit};
+    let ev = Evolution::new(7, 0.6, 2.8, 500).unwrap();
+    for (a, b) in [(0u64, 9u64), (3, 4), (5, 14), (2, 2)] {
+        let got = run_range(&ev, 11, 3, a..b);
+        let want: Vec<_> = (a..b).map(|r| run_unit(&ev, 11, 3, r)).collect();
+        assert_eq!(got, want, "runs {a}..{b}");
+    }
+}

@@ -226,8 +226,10 @@ fn cos_fast_lane_f32(x: f32) -> f32 {
 }
 
 /// cos x_i of every element, bit-identical to `sincos_f32(x_i).1`: the
-/// Cody-Waite path lane by lane in blocks of 4 (one SSE/NEON vector; the
-/// last block padded with 1.0), then [`sincos_f32`] itself for the rare
+/// Cody-Waite path without branches, in blocks of 4 lanes for N >= 4 (a
+/// shape the compiler vectorizes) and element by element below (no
+/// wasted lane where there is no vector to fill, e.g. the fish's 3
+/// joints built for size), then [`sincos_f32`] itself for the rare
 /// elements outside that path (|x| < 2^-12, |x| > [`FAST_LIMIT_F32`], NaN,
 /// infinities). `f32` arithmetic only. Used by shoal-cpg for the outputs
 /// theta_i = x_i + r_i cos phi_i (eq. 3.4) of an f32 CPG.
@@ -235,18 +237,28 @@ fn cos_fast_lane_f32(x: f32) -> f32 {
 pub fn cos_block_f32<const N: usize>(x: &[f32; N]) -> [f32; N] {
     let mut out = [0.0f32; N];
     let mut slow = 0u32;
-    let mut i = 0;
-    while i < N {
-        let mut lane = [1.0f32; 4];
-        let m = (N - i).min(4);
-        lane[..m].copy_from_slice(&x[i..i + m]);
-        let mut c = [0.0f32; 4];
-        for (o, &v) in c.iter_mut().zip(&lane) {
+    if N < 4 {
+        // Fewer than one vector: element by element (no padded lane).
+        for (o, &v) in out.iter_mut().zip(x) {
             *o = cos_fast_lane_f32(v);
             slow |= u32::from(!fast_path_f32(v));
         }
-        out[i..i + m].copy_from_slice(&c[..m]);
-        i += 4;
+    } else {
+        // Blocks of 4 lanes (one SSE/NEON vector), the last one padded
+        // with 1.0: a shape LLVM vectorizes at any N.
+        let mut i = 0;
+        while i < N {
+            let mut lane = [1.0f32; 4];
+            let m = (N - i).min(4);
+            lane[..m].copy_from_slice(&x[i..i + m]);
+            let mut c = [0.0f32; 4];
+            for (o, &v) in c.iter_mut().zip(&lane) {
+                *o = cos_fast_lane_f32(v);
+                slow |= u32::from(!fast_path_f32(v));
+            }
+            out[i..i + m].copy_from_slice(&c[..m]);
+            i += 4;
+        }
     }
     if slow != 0 {
         for (o, &v) in out.iter_mut().zip(x) {

@@ -5,7 +5,8 @@ A sweep's directory is ``STORE/<kind>-<hash>/``, where ``hash`` is the first
 every parameter that changes a result, the unit size and shoal's version).
 It holds ``sweep.json`` (that description, for people) and
 ``units/<unit>.parquet``, one file per finished unit, named by the unit's
-coordinates (e.g. ``p000012-r000000-000100``: point 12, runs 0..100).
+coordinates (e.g. ``p000012r000000000-p000014r000000100``: from run 0 of
+point 12 to run 100 of point 14 of the chapter 6 sweep).
 
 A unit's file is written to a temporary name in the same directory and
 renamed into place (``os.replace``), so a file that exists is complete: a

@@ -40,9 +40,12 @@ __all__ = [
     "sim_batch",
 ]
 
-#: Default size of a chapter 6 unit: runs x tasks x N (fish-tasks) of about
-#: this many, ~0.1 s of one core (docs/distributed.md).
-OBSTACLE_UNIT_WORK = 20_000_000
+#: Default size of a chapter 6 unit, in tasks x (N + 8) (a task's cost
+#: grows as about 150 + 18 N instructions): ~80 ms of one core, so that
+#: Dask's ~2-3 ms per unit stays under 5 % (docs/performance.md,
+#: "shoal.distributed"). Small points are packed together into one unit,
+#: large ones split into blocks of runs.
+OBSTACLE_UNIT_WORK = 100_000_000
 
 Report = Optional[Callable[[RunReport], None]]
 #: A store directory.
@@ -94,13 +97,12 @@ def obstacle_sweep(
     # by the native engine before any unit is made.
     _shoal.obstacle_sweep_check(ns_l, lam_l, fr_l, tasks, runs, beta=beta)
     units: List[Unit] = []
-    order: List[str] = []
-    for p, (n, _lam, _fr) in enumerate((n, lam, fr) for n in ns_l for lam in lam_l for fr in fr_l):
-        size = unit_runs or max(1, min(runs, math.ceil(OBSTACLE_UNIT_WORK / (tasks * n))))
-        for s, e in _blocks(runs, size):
-            name = f"p{p:06d}-r{s:09d}-{e:09d}"
-            order.append(name)
-            units.append(Unit(name, U.obstacle_unit, (ns_l, lam_l, fr_l, tasks, runs, p, s, e, seed, beta)))
+    points = [n for n in ns_l for _lam in lam_l for _fr in fr_l]
+    for segments in _pack(points, tasks, runs, unit_runs):
+        (p0, s0, _), (p1, _, e1) = segments[0], segments[-1]
+        name = f"p{p0:06d}r{s0:09d}-p{p1:06d}r{e1:09d}"
+        units.append(Unit(name, U.obstacle_unit, (ns_l, lam_l, fr_l, tasks, runs, segments, seed, beta)))
+    order = [u.name for u in units]
     description = {
         "version": _version(),
         "ns": ns_l,
@@ -111,6 +113,7 @@ def obstacle_sweep(
         "seed": seed,
         "beta": beta,
         "unit_runs": unit_runs,
+        "unit_work": None if unit_runs else OBSTACLE_UNIT_WORK,
     }
     t0 = time.perf_counter()
     reports: List[RunReport] = []
@@ -138,6 +141,33 @@ def obstacle_sweep(
         threads=reports[0].threads,
     )
     return _shape_sweep(raw, ns_l, lam_l, fr_l)
+
+
+def _pack(points: List[int], tasks: int, runs: int, unit_runs: Optional[int]) -> List[List[Tuple[int, int, int]]]:
+    """The units of a chapter 6 sweep as lists of (point, first run, end
+    run), in (point, run) order: ``unit_runs`` runs of one point each when
+    given, else consecutive points and blocks of runs packed to about
+    :data:`OBSTACLE_UNIT_WORK` each."""
+    if unit_runs is not None:
+        return [[(p, s, e)] for p in range(len(points)) for s, e in _blocks(runs, unit_runs)]
+    out: List[List[Tuple[int, int, int]]] = []
+    current: List[Tuple[int, int, int]] = []
+    room = float(OBSTACLE_UNIT_WORK)
+    for p, n in enumerate(points):
+        per_run = float(tasks) * (n + 8)
+        start = 0
+        while start < runs:
+            # At least one run, even where it overshoots the room left.
+            take = max(1, min(runs - start, int(room // per_run)))
+            current.append((p, start, start + take))
+            start += take
+            room -= take * per_run
+            if room < per_run:
+                out.append(current)
+                current, room = [], float(OBSTACLE_UNIT_WORK)
+    if current:
+        out.append(current)
+    return out
 
 
 def _collect(reports: List[RunReport], on_report: Report) -> Callable[[RunReport], None]:

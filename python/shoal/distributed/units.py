@@ -7,7 +7,7 @@ code) that call one native unit (GIL released) and return its result as a
 from __future__ import annotations
 
 import json
-from typing import Any, List, Optional, Sequence
+from typing import Any, List, Optional, Sequence, Tuple
 
 from .. import _shoal
 
@@ -26,28 +26,25 @@ def obstacle_unit(
     threshold_fracs: Sequence[float],
     tasks: int,
     runs: int,
-    point: int,
-    start: int,
-    end: int,
+    segments: Sequence[Tuple[int, int, int]],
     seed: int,
     beta: float,
 ) -> Any:
-    """Runs ``start..end`` of one point of the chapter 6 sweep."""
+    """Runs the (point, first run, end run) segments of the chapter 6
+    sweep, one after the other; one row per run, in segment order."""
     import pyarrow as pa
 
-    d = _shoal.obstacle_sweep_unit(
-        list(ns), list(lambdas), list(threshold_fracs), tasks, runs, point, start, end, seed=seed, beta=beta
-    )
-    return pa.table(
-        {
-            "run": pa.array(range(start, end), type=pa.uint64()),
-            "tasks": pa.array(d["tasks"], type=pa.uint64()),
-            "n_c": pa.array(d["n_c"], type=pa.float64()),
-            "n_b": pa.array(d["n_b"], type=pa.float64()),
-            "success_rate": pa.array(d["success_rate"], type=pa.float64()),
-            "mean_s": pa.array(d["mean_s"], type=pa.float64()),
-        }
-    )
+    cols: dict = {k: [] for k in ("point", "run", "tasks", "n_c", "n_b", "success_rate", "mean_s")}
+    for point, start, end in segments:
+        d = _shoal.obstacle_sweep_unit(
+            list(ns), list(lambdas), list(threshold_fracs), tasks, runs, point, start, end, seed=seed, beta=beta
+        )
+        cols["point"].extend([point] * (end - start))
+        cols["run"].extend(range(start, end))
+        for k in ("tasks", "n_c", "n_b", "success_rate", "mean_s"):
+            cols[k].extend(d[k].tolist())
+    types = {"point": pa.uint32(), "run": pa.uint64(), "tasks": pa.uint64()}
+    return pa.table({k: pa.array(v, type=types.get(k, pa.float64())) for k, v in cols.items()})
 
 
 def fermi_unit(

@@ -56,6 +56,22 @@ pub fn run_units(evolution: &Evolution, seed: u64, point: u64, first: u64, out: 
     }
 }
 
+/// Runs `runs` of point `point` (e.g. one unit of a distributed sweep), in
+/// run order: the same summaries as [`run_unit`] for each, computed
+/// [`LANES`] at a time by [`run_units`] as [`run_sweep`] does.
+pub fn run_range(
+    evolution: &Evolution,
+    seed: u64,
+    point: u64,
+    runs: core::ops::Range<u64>,
+) -> Vec<RunSummary> {
+    let mut out = vec![RunSummary::default(); (runs.end.saturating_sub(runs.start)) as usize];
+    for (k, chunk) in out.chunks_mut(LANES as usize).enumerate() {
+        run_units(evolution, seed, point, runs.start + k as u64 * LANES, chunk);
+    }
+    out
+}
+
 /// Progress and cancellation hooks for long sweeps (CLI progress bar,
 /// Ctrl-C in Python), plus an optional thread count.
 #[derive(Clone, Copy, Debug, Default)]

@@ -4,7 +4,7 @@ and on a real Dask cluster (`dask scheduler` + 1 or 2 `dask worker`
 processes of one thread on 127.0.0.1), the overhead per unit, the unit
 size that keeps it under 5 %, and a projection for a 10^12-task study.
 
-    .venv/bin/python benches/distributed.py [--quick] [--out FILE.json]
+    .venv/bin/python benches/dask_sweep.py [--quick] [--out FILE.json]
 
 Needs the installed wheel (scripts/test-all builds it) and dask,
 distributed, pyarrow. Prints a Markdown table (for docs/performance.md)
