@@ -379,3 +379,42 @@ def test_progress_bar_counts_units_from_the_store(tmp_path: Path, capsys: pytest
     assert "3/3" in err and "0/3" not in err, err  # starts at the 3 stored units
     sd.obstacle_sweep(**kw, progress=False)
     assert capsys.readouterr().err == ""
+
+
+def _cli(tmp_path: Path, name: str, *args: str) -> Dict[str, Any]:
+    out = tmp_path / f"{name}.json"
+    r = subprocess.run([sys.executable, "-m", "shoal.distributed", *args, "--quiet", "-o", str(out)],
+                       capture_output=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    return dict(json.loads(out.read_text()))
+
+
+def test_every_cli_option_changes_the_result(tmp_path: Path) -> None:
+    small = ["--ns", "2,3", "--lambdas", "0.5", "--threshold-fracs", "0.5", "--tasks", "300", "--runs", "6"]
+    base = _cli(tmp_path, "base", "sweep", "--preset", "reduced", *small, "--in-process")["result"]
+    local = _cli(tmp_path, "local", "sweep", "--preset", "reduced", *small, "--local", "2", "--unit-runs", "2")
+    assert local["report"]["workers"] == 2 and local["report"]["units"] == 6
+    assert {k: v for k, v in local["result"].items() if k not in ("wall_seconds", "threads")} == {
+        k: v for k, v in base.items() if k not in ("wall_seconds", "threads")}
+    seeded = _cli(tmp_path, "seeded", "sweep", "--preset", "reduced", *small, "--seed", "1", "--in-process")["result"]
+    assert seeded["n_c"] != base["n_c"]
+    mc = ["monte-carlo", "--diamond", "2,3,2", "--runs", "3", "--t-end", "10", "--dt", "0.05", "--in-process"]
+    loose = _cli(tmp_path, "loose", *mc, "--tol", "1")["result"]
+    tight = _cli(tmp_path, "tight", *mc, "--tol", "1e-12")["result"]
+    assert loose["converged"] == 3 and tight["converged"] == 0
+    other = _cli(tmp_path, "other", *mc, "--tol", "1", "--seed", "9")["result"]
+    assert other["final_errors"] != loose["final_errors"]
+
+
+def test_distributed_only_options_need_a_client_or_a_store() -> None:
+    g = formation.diamond([2, 3, 2])
+    with pytest.raises(ParameterError, match="client or a store"):
+        formation.monte_carlo(g, 2, t_end=1.0, threads=2)
+    with pytest.raises(ParameterError, match="client or a store"):
+        formation.monte_carlo(g, 2, t_end=1.0, unit_runs=1)
+    with pytest.raises(ParameterError, match="client or a store"):
+        ch5.fermi_sweep(etas=[0.5], runs=4, unit_runs=2)
+    with pytest.raises(ParameterError, match="client or a store"):
+        ch5.fermi_sweep(etas=[0.5], runs=4, threads=2)
+    with pytest.raises(ParameterError, match="client or a store"):
+        sim.tune(**TUNE, threads=2)
