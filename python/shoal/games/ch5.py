@@ -22,7 +22,7 @@ or a sequence of names and ``(u, p, q)`` triples.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Dict, List, Optional, Sequence, Tuple, TypedDict, Union
+from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple, TypedDict, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -393,13 +393,12 @@ def fermi_sweep(
     directory), the sweep runs in units of (eta, ``unit_runs`` runs) on the
     cluster (or on ``threads`` threads here), stored and resumable
     (:func:`shoal.distributed.fermi_sweep`, same bits)."""
-    kw: Dict[str, Any] = dict(b=b, c=c, m=m, population=population, beta=beta, k0=k0, k_min=k_min,
-                              k_max=k_max, max_games=max_games, fixed_games=fixed_games)
     if client is not None or store is not None:
         from ..distributed import fermi_sweep as distributed_fermi_sweep
 
-        return distributed_fermi_sweep(etas, runs, seed, strategies, **kw, client=client, store=store,
-                                       unit_runs=unit_runs, threads=threads, progress=progress)
+        return distributed_fermi_sweep(etas, runs, seed, strategies, b, c, m, population, beta, k0, k_min, k_max,
+                                       max_games, fixed_games, client=client, store=store, unit_runs=unit_runs,
+                                       threads=threads, progress=progress)
     if unit_runs is not None or threads is not None:
         raise ParameterError("unit_runs and threads need a client or a store (they size a distributed sweep)")
     d = _shoal.games_fermi_sweep(
