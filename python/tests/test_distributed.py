@@ -10,8 +10,6 @@ resumes where it stopped.
 from __future__ import annotations
 
 import json
-import os
-import shutil
 import signal
 import socket
 import subprocess

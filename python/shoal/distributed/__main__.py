@@ -27,7 +27,7 @@ import os
 import sys
 import tempfile
 from dataclasses import asdict
-from typing import Any, Callable, Dict, Iterator, List, Optional, Sequence
+from typing import Any, Dict, Iterator, List, Optional, Sequence
 
 import numpy as np
 

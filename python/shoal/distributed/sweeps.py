@@ -13,7 +13,6 @@ native reduction in run order. Only the timings (``wall_seconds``,
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from typing import TYPE_CHECKING, Any, Callable, Dict, List, Optional, Sequence, Tuple, Union

@@ -60,7 +60,6 @@ def fermi_unit(
     import pyarrow as pa
 
     d = _shoal.games_fermi_unit(strategies, list(etas), point, runs, start, end, **settings)
-    # counts: runs x strategies
     counts = d["counts"]
     cols = {
         "run": pa.array(range(start, end), type=pa.uint64()),
