@@ -361,6 +361,16 @@ fn phase_matching_bad_values_are_one_line_usage_errors() {
         ("pm_neg.toml", "speed = -0.3\n", "phase_matching.speed"),
         ("pm_range.toml", "freq = 9.0\n", "phase_matching.freq"),
         ("pm_lags.toml", "power = \"gross\"\n", "unknown variant"),
+        (
+            "pm_lateral.toml",
+            "lateral = 2.5\n",
+            "phase_matching.lateral",
+        ),
+        (
+            "pm_lateral_nan.toml",
+            "lateral = nan\n",
+            "phase_matching.lateral",
+        ),
     ] {
         let p = phase_matching_file(name, extra);
         usage_error(&shoal(&["sim", "run", p.to_str().unwrap()]), what);

@@ -726,7 +726,7 @@ fn print_summary(out: &RunOutput, json: bool) -> CliResult {
 /// The phase-matching sweep's table and fit (text output).
 fn print_phase_matching(p: &shoal_sim2d::phase_matching::PhaseMatchingSummary) {
     println!(
-        "  f = {} Hz, U = {:.4} m/s ({}), L = {:.3} m",
+        "  f = {} Hz, U = {:.4} m/s ({}), L = {:.3} m, follower's left-right offset G = {} BL",
         p.freq_hz,
         p.tow_speed_m_s,
         if p.tow_speed_measured {
@@ -734,7 +734,8 @@ fn print_phase_matching(p: &shoal_sim2d::phase_matching::PhaseMatchingSummary) {
         } else {
             "given"
         },
-        p.body_length_m
+        p.body_length_m,
+        p.lateral_bl
     );
     println!(
         "  wake: drift {:+.4} m/s in the water, U_wake = {:.4} m/s; solo power {:.4} W ({})",

@@ -63,6 +63,11 @@ pub struct PhaseMatchingScenario {
     pub speed: Option<f64>,
     /// The power minimised.
     pub power: PowerMeasure,
+    /// Left-right offset G of the follower's line from the leader's, in
+    /// body lengths, in [0, 2] (0: in line; the paper's map is at
+    /// G = 0.31 BL). The follower swims `lateral` body lengths to the
+    /// leader's left (+y), parallel to it.
+    pub lateral: f64,
 }
 
 impl Default for PhaseMatchingScenario {
@@ -74,6 +79,7 @@ impl Default for PhaseMatchingScenario {
             periods: 10,
             speed: None,
             power: PowerMeasure::Net,
+            lateral: 0.0,
         }
     }
 }
@@ -90,6 +96,8 @@ pub const MAX_PHASES: usize = 360;
 pub const MAX_PERIODS: usize = 1000;
 /// Longest head-to-head distance, body lengths.
 pub const MAX_DISTANCE_BL: f64 = 10.0;
+/// Largest left-right offset of the follower, body lengths.
+pub const MAX_LATERAL_BL: f64 = 2.0;
 
 impl PhaseMatchingScenario {
     /// Checks the values against the run's `duration` (s).
@@ -130,6 +138,15 @@ impl PhaseMatchingScenario {
             return Err(SimError::param(
                 "phase_matching.periods",
                 format!("must be in 1..={MAX_PERIODS}, got {}", self.periods),
+            ));
+        }
+        if !(self.lateral.is_finite() && (0.0..=MAX_LATERAL_BL).contains(&self.lateral)) {
+            return Err(SimError::param(
+                "phase_matching.lateral",
+                format!(
+                    "must be in [0, {MAX_LATERAL_BL}] body lengths, got {}",
+                    self.lateral
+                ),
             ));
         }
         if let Some(u) = self.speed
@@ -192,6 +209,8 @@ pub struct PhaseMatchingSummary {
     pub tow_speed_m_s: f64,
     /// Whether U was measured (free swimming) or given.
     pub tow_speed_measured: bool,
+    /// The follower's left-right offset G, body lengths.
+    pub lateral_bl: f64,
     /// Body length L, m.
     pub body_length_m: f64,
     /// Mean velocity of the leader's vortices along the swimming direction
@@ -241,11 +260,14 @@ struct Setup<'a> {
     speed: f64,
     total: u64,
     measured: u64,
+    /// The follower's left-right offset, m.
+    lateral: f64,
 }
 
 impl Setup<'_> {
     /// A run with the leader `distance` m ahead of the follower (None: the
-    /// leader alone), the follower's controller starting `lag` steps late.
+    /// leader alone) and the follower `lateral` m to its left, the follower's
+    /// controller starting `lag` steps late.
     fn run(&self, distance: Option<f64>, lag: u64) -> Result<Point, SimError> {
         let mut w = World::new(self.dt)?;
         w.set_wake(self.wake.clone())?;
@@ -262,7 +284,14 @@ impl Setup<'_> {
         w.hold_fish(leader)?;
         let follower = match distance {
             Some(_) => {
-                let i = w.add_fish(self.fish.clone(), Pose2::default())?;
+                let i = w.add_fish(
+                    self.fish.clone(),
+                    Pose2 {
+                        x: 0.0,
+                        y: self.lateral,
+                        heading: 0.0,
+                    },
+                )?;
                 w.hold_fish(i)?;
                 Some(i)
             }
@@ -439,6 +468,7 @@ pub fn run_phase_matching(
     let total = (s.duration / s.dt).round() as u64;
     let period_steps = 1.0 / (pm.freq * s.dt);
     let measured = ((pm.periods as f64 * period_steps).round() as u64).min(total);
+    let body = s.fish.body.total_length();
     let setup = Setup {
         fish: &s.fish,
         wake: &wake,
@@ -448,8 +478,8 @@ pub fn run_phase_matching(
         speed,
         total,
         measured,
+        lateral: pm.lateral * body,
     };
-    let body = s.fish.body.total_length();
     let lags: Vec<u64> = (0..pm.phases)
         .map(|k| (k as f64 * period_steps / pm.phases as f64).round() as u64)
         .collect();
@@ -543,6 +573,7 @@ pub fn run_phase_matching(
             freq_hz: pm.freq,
             tow_speed_m_s: speed,
             tow_speed_measured: measured_speed,
+            lateral_bl: pm.lateral,
             body_length_m: body,
             wake_drift_m_s: drift,
             wake_speed_m_s: u_wake,
@@ -616,6 +647,18 @@ mod tests {
             },
             PhaseMatchingScenario {
                 speed: Some(-0.1),
+                ..ok.clone()
+            },
+            PhaseMatchingScenario {
+                lateral: -0.1,
+                ..ok.clone()
+            },
+            PhaseMatchingScenario {
+                lateral: f64::INFINITY,
+                ..ok.clone()
+            },
+            PhaseMatchingScenario {
+                lateral: 2.5,
                 ..ok.clone()
             },
         ] {

@@ -239,6 +239,40 @@ fn the_optimal_lag_grows_linearly_with_distance_at_the_wake_wavenumber() {
     );
 }
 
+/// Beside the leader's street (G = 0.31 BL, the paper's offset) this 2-D
+/// point-vortex wake loses the phase relation: the periodic part of a
+/// vortex street's field decays as exp(-2 pi y / lambda) off the street
+/// (lambda / 2 pi = 0.025 m here), so the follower's power no longer
+/// depends on the lag through the travelling wake (docs/wake.md, "Beside
+/// the street"). Pinned so that the documented departure stays true.
+#[test]
+fn beside_the_street_the_optimal_lag_no_longer_travels_with_the_wake() {
+    let mut s = coarse();
+    s.phase_matching.as_mut().unwrap().lateral = 0.31;
+    let out = run(&s, &mut Quiet).unwrap();
+    let p = out.summary.phase_matching.clone().unwrap();
+    assert_eq!(p.lateral_bl, 0.31);
+    assert_eq!(p.rows.len(), 4);
+    // In line the same grid gives b / (2 pi f / U_wake) in (0.7, 1.3)
+    // (the test above); here at most 0.3 in size.
+    assert!(
+        p.slope_ratio.abs() < 0.3,
+        "slope {} rad/m vs 2 pi f / U_wake {}",
+        p.slope_rad_per_m,
+        p.predicted_slope_rad_per_m
+    );
+    // The optimal lags stay within 1 rad of each other (in line they span
+    // more than 4 rad over these 0.12 m).
+    let lags: Vec<f64> = p
+        .rows
+        .iter()
+        .map(|r| r.optimal_phase_unwrapped_rad)
+        .collect();
+    let span = lags.iter().cloned().fold(f64::NEG_INFINITY, f64::max)
+        - lags.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(span < 1.0, "{lags:?}");
+}
+
 #[test]
 fn the_shipped_phase_matching_scenario_parses_and_bad_values_name_their_line() {
     let s = Scenario::load(concat!(
@@ -248,6 +282,26 @@ fn the_shipped_phase_matching_scenario_parses_and_bad_values_name_their_line() {
     .unwrap();
     assert_eq!(s.kind, Kind::PhaseMatching);
     assert_eq!(s.wake, Some(WakeParams::default()));
+    // The offset sweep: the same grid and wake, the follower 0.31 BL aside.
+    let o = Scenario::load(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenarios/phase_matching_offset.toml"
+    ))
+    .unwrap();
+    let (pm, po) = (
+        s.phase_matching.clone().unwrap(),
+        o.phase_matching.clone().unwrap(),
+    );
+    assert_eq!(po.lateral, 0.31);
+    assert_eq!(pm.lateral, 0.0);
+    assert_eq!(
+        po,
+        shoal_sim2d::phase_matching::PhaseMatchingScenario {
+            lateral: 0.31,
+            ..pm
+        }
+    );
+    assert_eq!(o.wake, s.wake);
     let base = "kind = \"phase_matching\"\nduration = 8.0\n[wake]\n[phase_matching]\n";
     assert!(Scenario::from_toml_str(base, "ok.toml").is_ok());
     for (extra, line) in [
@@ -255,6 +309,7 @@ fn the_shipped_phase_matching_scenario_parses_and_bad_values_name_their_line() {
         ("distances = [1.5, 1.2]\n", 5),
         ("phases = 1\n", 5),
         ("speed = -1.0\n", 5),
+        ("lateral = -0.5\n", 5),
     ] {
         let text = format!("{base}{extra}");
         let e = Scenario::from_toml_str(&text, "pm.toml")
