@@ -2,6 +2,7 @@
 
 Submodules:
 
+- :mod:`shoal.agents` -- real-fish agents: Couzin 2002 collective states, Couzin 2005 leadership, robots leading agents (issue 19).
 - :mod:`shoal.control` -- the host's controllers over camera frames, scenario files (sections 2.2, 3.3, 4.3, 6.3).
 - :mod:`shoal.cpg` -- central pattern generators, the transition layer and APSO (thesis ch. 3).
 - :mod:`shoal.distributed` -- the sweeps and tuning on a Dask cluster, stored and resumable (needs dask, pyarrow, tqdm).
@@ -15,6 +16,7 @@ The native extension is :mod:`shoal._shoal`; use the submodules above.
 """
 
 from . import _shoal, cpg
+from . import agents
 from . import control
 from . import distributed
 from . import fish
@@ -32,6 +34,7 @@ __all__ = [
     "ParameterError",
     "ParseError",
     "ShoalError",
+    "agents",
     "control",
     "cpg",
     "distributed",

@@ -931,6 +931,7 @@ class SimRunRecord(TypedDict):
     pairs: npt.NDArray[np.int64]
     antiphase_error: npt.NDArray[np.float64]
     phase_differences: npt.NDArray[np.float64]
+    agents: npt.NDArray[np.float64]
 
 def sim_run(
     toml: str,
@@ -1029,6 +1030,73 @@ def sim_formation_scenario_toml(
 def sim_normalize_scenario(toml: str, file: str = "<string>") -> str: ...
 
 # ---- end sim ----
+
+# ---- experiments: phase matching, formation energy (issue 18), fish agents (issue 19) ----
+# The summaries and sweeps are returned as the CLI's --json prints them
+# (JsonObject); shoal.sim and shoal.agents turn them into numpy arrays.
+def sim_phase_matching(
+    toml: Optional[str] = None,
+    file: str = "<string>",
+    *,
+    overrides: Optional[Dict[str, object]] = None,
+    duration: Optional[float] = None,
+    dt: Optional[float] = None,
+    seed: Optional[int] = None,
+    wake: Optional[Dict[str, object]] = None,
+    threads: Optional[int] = None,
+    progress: Optional[Callable[[float], object]] = None,
+) -> JsonObject: ...
+def sim_formation_energy(
+    toml: Optional[str] = None,
+    file: str = "<string>",
+    *,
+    overrides: Optional[Dict[str, object]] = None,
+    duration: Optional[float] = None,
+    dt: Optional[float] = None,
+    seed: Optional[int] = None,
+    wake: Optional[Dict[str, object]] = None,
+    threads: Optional[int] = None,
+    progress: Optional[Callable[[float], object]] = None,
+) -> JsonObject: ...
+def sim_experiment_scenario(name: str) -> str: ...
+def agents_states(
+    *,
+    space: str = "3d",
+    n: Optional[int] = None,
+    delta_ro: Optional[Sequence[float]] = None,
+    delta_ra: Optional[float] = None,
+    settle: Optional[int] = None,
+    measure: Optional[int] = None,
+    hysteresis: bool = False,
+    runs: Optional[int] = None,
+    seed: int = 1,
+    threads: Optional[int] = None,
+    progress: Optional[Callable[[float], object]] = None,
+) -> JsonObject: ...
+def agents_informed(
+    *,
+    sizes: Optional[Sequence[int]] = None,
+    fractions: Optional[Sequence[float]] = None,
+    omega: Optional[float] = None,
+    steps: Optional[int] = None,
+    runs: Optional[int] = None,
+    seed: int = 1,
+    threads: Optional[int] = None,
+    progress: Optional[Callable[[float], object]] = None,
+) -> JsonObject: ...
+def agents_leadership(
+    *,
+    fish: Optional[int] = None,
+    robots: Optional[Sequence[int]] = None,
+    acceptance: Optional[float] = None,
+    duration: Optional[float] = None,
+    runs: Optional[int] = None,
+    seed: int = 1,
+    threads: Optional[int] = None,
+    progress: Optional[Callable[[float], object]] = None,
+) -> JsonObject: ...
+
+# ---- end experiments ----
 
 # ---- fish (the on-board program, ch. 2-4) ----
 @type_check_only

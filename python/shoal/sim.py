@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, List, Optional, Sequence, Tuple, TypedDict
+from dataclasses import dataclass, field
+from typing import (TYPE_CHECKING, Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple,
+                    TypedDict, Union)
 
 import numpy as np
 
@@ -24,7 +25,14 @@ if TYPE_CHECKING:
     from ._shoal import JsonObject, TunedRow
 
 __all__ = [
+    "EnergyRecord",
+    "FormationEnergyResult",
+    "GroupEnergy",
+    "PhaseMatchingResult",
     "batch",
+    "experiment_scenario",
+    "formation_energy",
+    "phase_matching",
     "tune",
     "Measurement",
     "SimResult",
@@ -61,6 +69,10 @@ class SimResult:
     ``|(phi_i1 - phi_j1) mod 2 pi - pi|``; ``phase_differences`` (frames, E)
     ``(phi_i1 - phi_j1) mod 2 pi``; the first-joint phases are
     ``phases[:, :, 0]``. Empty for the other kinds.
+
+    Mixed shoal (``kind = "shoal"``, issue 19): ``agents`` (frames, agents,
+    3) the fish agents' x, y (m) and heading (rad) at every logged frame;
+    ``summary["shoal"]`` its results. Empty for the other kinds.
     """
 
     summary: "JsonObject"
@@ -78,6 +90,7 @@ class SimResult:
     pairs: np.ndarray
     antiphase_error: np.ndarray
     phase_differences: np.ndarray
+    agents: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
 
 
 def swim(freq: Optional[float] = None, offset: Optional[float] = None,
@@ -192,7 +205,7 @@ def run(
         obstacle=d["obstacle"], camera=d["camera"], tasks=d["tasks"],
         events=list(d["events"]),
         pairs=d["pairs"], antiphase_error=d["antiphase_error"],
-        phase_differences=d["phase_differences"],
+        phase_differences=d["phase_differences"], agents=d["agents"],
     )
 
 
@@ -277,3 +290,383 @@ def measure(freq: float, offset: Optional[float] = None, duration: Optional[floa
     radius_cm = radius * 100.0 if math.isfinite(radius) else None
     return {"speed_cm_s": speed * 100.0, "radius_cm": radius_cm,
             "yaw_rate_rad_s": yaw, "joint_amplitudes": np.asarray(amps)}
+
+
+# ---- issue 18: the phase-matching sweep and the formation energy comparison ----
+
+ProgressArg = Union[bool, Callable[[float], Any], None]
+
+
+def _progress(progress: ProgressArg, what: str) -> Tuple[Optional[Callable[[float], Any]], Callable[[], None]]:
+    """(callback for the native call, closer) of a ``progress`` argument:
+    False/None none, True a tqdm bar on stderr (percent), or a callable
+    receiving the fraction done in [0, 1]."""
+    if progress is None or progress is False:
+        return None, lambda: None
+    if progress is True:
+        try:
+            from tqdm.auto import tqdm
+        except ImportError as e:  # pragma: no cover - tqdm is in the test extras
+            raise ParameterError("progress=True needs tqdm (pip install tqdm)") from e
+        bar = tqdm(total=100, desc=what, unit="%", leave=False)
+
+        def update(f: float) -> None:
+            bar.update(round(100 * f) - bar.n)
+
+        return update, bar.close
+    if callable(progress):
+        return progress, lambda: None
+    raise ParameterError(f"progress = {progress!r}: expected a bool or a callable taking the fraction done")
+
+
+def _count(name: str, value: Any) -> Optional[int]:
+    """``value`` as a non-negative int (None stays None), else ParameterError."""
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ParameterError(f"{name} = {value!r}: must be a non-negative integer")
+    if value < 0:
+        raise ParameterError(f"{name} = {value}: must be a non-negative integer")
+    return int(value)
+
+
+def _floats(name: str, values: Optional[Sequence[float]]) -> Optional[List[float]]:
+    if values is None:
+        return None
+    try:
+        return [float(v) for v in np.asarray(values, dtype=float).ravel()]
+    except (TypeError, ValueError) as e:
+        raise ParameterError(f"{name}: expected a sequence of numbers ({e})") from e
+
+
+def _overrides(**kw: object) -> Dict[str, object]:
+    """The keyword arguments that were given (not None)."""
+    return {k: v for k, v in kw.items() if v is not None}
+
+
+def experiment_scenario(name: str) -> str:
+    """The shipped scenario of an experiment, as TOML: ``"phase_matching"``
+    (scenarios/phase_matching.toml), ``"formation_energy"`` or
+    ``"mixed_shoal"`` (a ``kind = "shoal"`` run for :func:`run`)."""
+    return _shoal.sim_experiment_scenario(name)
+
+
+@dataclass
+class PhaseMatchingResult:
+    """The vortex phase-matching sweep (issue 18; docs/wake.md).
+
+    The grid: ``distances_bl`` / ``distances_m`` (D,) head to head, ``lags_rad``
+    (P,) the follower's phase lags over [0, 2 pi). ``power_w`` (D, P) the
+    follower's mean servo power that was minimised (``power``: "net" or
+    "positive"), ``net_power_w`` and ``positive_power_w`` (D, P) both.
+    Per distance (D,): ``optimal_lag_rad`` phi* from the first-harmonic fit,
+    ``optimal_lag_unwrapped_rad`` the same unwrapped along d (what is
+    fitted), ``grid_optimal_lag_rad`` the grid's best lag, ``min_power_w``,
+    ``relative_min_power`` (min over the solo fish's power) and
+    ``modulation`` (first harmonic over mean). The fit phi* = a + b d:
+    ``intercept_rad`` a, ``slope_rad_per_m`` b (``slope_rad_per_bl`` per
+    body length), ``r_squared``; ``predicted_slope_rad_per_m`` = 2 pi f /
+    U_wake, ``tow_slope_rad_per_m`` = 2 pi f / U, ``slope_ratio`` = b over the
+    prediction. ``summary`` is the run's whole summary (``shoal sim run
+    --json``)."""
+
+    summary: "JsonObject"
+    freq_hz: float
+    tow_speed_m_s: float
+    tow_speed_measured: bool
+    body_length_m: float
+    wake_drift_m_s: float
+    wake_speed_m_s: float
+    solo_power_w: float
+    power: str
+    distances_bl: np.ndarray
+    distances_m: np.ndarray
+    lags_rad: np.ndarray
+    power_w: np.ndarray
+    net_power_w: np.ndarray
+    positive_power_w: np.ndarray
+    optimal_lag_rad: np.ndarray
+    optimal_lag_unwrapped_rad: np.ndarray
+    grid_optimal_lag_rad: np.ndarray
+    min_power_w: np.ndarray
+    relative_min_power: np.ndarray
+    modulation: np.ndarray
+    slope_rad_per_m: float
+    slope_rad_per_bl: float
+    intercept_rad: float
+    r_squared: float
+    predicted_slope_rad_per_m: float
+    tow_slope_rad_per_m: float
+    slope_ratio: float
+
+
+def _f(x: Any) -> float:
+    """A summary number (JSON null, e.g. an undefined fit, as NaN)."""
+    return math.nan if x is None else float(x)
+
+
+def _phase_matching_result(summary: "JsonObject") -> PhaseMatchingResult:
+    pm: Any = summary["phase_matching"]
+    rows = pm["rows"]
+    lags = np.asarray(pm["phases_rad"], dtype=float)
+
+    def col(key: str) -> np.ndarray:
+        return np.array([_f(r[key]) for r in rows], dtype=float)
+
+    def grid(key: str) -> np.ndarray:
+        return np.array([r[key] for r in rows], dtype=float).reshape(len(rows), lags.size)
+
+    return PhaseMatchingResult(
+        summary=summary,
+        freq_hz=_f(pm["freq_hz"]), tow_speed_m_s=_f(pm["tow_speed_m_s"]),
+        tow_speed_measured=bool(pm["tow_speed_measured"]), body_length_m=_f(pm["body_length_m"]),
+        wake_drift_m_s=_f(pm["wake_drift_m_s"]), wake_speed_m_s=_f(pm["wake_speed_m_s"]),
+        solo_power_w=_f(pm["solo_power_w"]), power=str(pm["power"]),
+        distances_bl=col("distance_bl"), distances_m=col("distance_m"), lags_rad=lags,
+        power_w=grid("power_w"), net_power_w=grid("net_power_w"),
+        positive_power_w=grid("positive_power_w"),
+        optimal_lag_rad=col("optimal_phase_rad"),
+        optimal_lag_unwrapped_rad=col("optimal_phase_unwrapped_rad"),
+        grid_optimal_lag_rad=col("grid_optimal_phase_rad"), min_power_w=col("min_power_w"),
+        relative_min_power=col("relative_min_power"), modulation=col("modulation"),
+        slope_rad_per_m=_f(pm["slope_rad_per_m"]), slope_rad_per_bl=_f(pm["slope_rad_per_bl"]),
+        intercept_rad=_f(pm["intercept_rad"]), r_squared=_f(pm["r_squared"]),
+        predicted_slope_rad_per_m=_f(pm["predicted_slope_rad_per_m"]),
+        tow_slope_rad_per_m=_f(pm["tow_slope_rad_per_m"]), slope_ratio=_f(pm["slope_ratio"]),
+    )
+
+
+def phase_matching(
+    scenario: Optional[str] = None,
+    *,
+    freq: Optional[float] = None,
+    distances: Optional[Sequence[float]] = None,
+    phases: Optional[int] = None,
+    periods: Optional[int] = None,
+    speed: Optional[float] = None,
+    power: Optional[str] = None,
+    duration: Optional[float] = None,
+    dt: Optional[float] = None,
+    seed: Optional[int] = None,
+    wake: Optional[Mapping[str, Any]] = None,
+    threads: Optional[int] = None,
+    progress: ProgressArg = False,
+) -> PhaseMatchingResult:
+    """The vortex phase-matching sweep (issue 18, ``kind = "phase_matching"``;
+    Li et al. 2020): a leader and a follower held in line in a flume, the
+    follower's power over distance x phase lag, phi* per distance and the
+    fitted line phi* = a + b d against 2 pi f / U_wake.
+
+    ``scenario``: TOML text or a ``.toml`` path of ``kind = "phase_matching"``
+    (None: scenarios/phase_matching.toml: 9 distances x 16 lags, 8 s each,
+    a few minutes). The keywords given replace the scenario's
+    ``[phase_matching]`` keys (``freq`` Hz, ``distances`` body lengths,
+    ``phases``, ``periods``, ``speed`` m/s, ``power`` "net"/"positive"), its
+    ``duration``, ``dt``, ``seed`` and ``[wake]`` keys (a mapping, e.g.
+    ``{"decay_time": 1.0}``). Invalid values raise
+    :class:`~shoal.errors.ParameterError` (bad TOML :class:`~shoal.errors.ParseError`)
+    with the simulator's message. The grid points run in parallel on
+    ``threads`` threads (None: all cores; the result is the same bit for bit
+    for any count), GIL released; Ctrl-C raises KeyboardInterrupt.
+    ``progress``: True for a tqdm bar, or a callable receiving the fraction
+    done. The numbers are those of ``shoal sim run --json``, bit for bit."""
+    text, file = (None, "<string>") if scenario is None else _scenario_text(scenario)
+    ov = _overrides(freq=freq, distances=_floats("distances", distances),
+                    phases=_count("phases", phases), periods=_count("periods", periods),
+                    speed=speed, power=power)
+    cb, close = _progress(progress, "phase matching")
+    try:
+        summary = _shoal.sim_phase_matching(
+            text, file, overrides=ov, duration=duration, dt=dt, seed=_count("seed", seed),
+            wake=None if wake is None else dict(wake), threads=_count("threads", threads),
+            progress=cb)
+    finally:
+        close()
+    return _phase_matching_result(summary)
+
+
+@dataclass
+class GroupEnergy:
+    """One group under one controller of :func:`formation_energy`.
+
+    Per fish (F,): ``fish`` index (0 = front), ``column`` (0 = front),
+    ``cot_j_m`` and ``cot_ci95_j_m`` the cost of transport (positive work /
+    (U T), J/m) mean and 95 % CI half-width over the seeds, ``net_cot_j_m``,
+    ``net_cot_ci95_j_m`` the same from net work, ``lag_rad`` the mean lag behind
+    the fish ahead (NaN for a front fish); ``cot_per_seed`` (F, seeds);
+    ``learned_lag_rad`` (F, seeds) the extremum seekers' final lags (NaN
+    where none; None unless a seeking controller). ``group_mean_j_m`` /
+    ``group_ci95_j_m`` and ``follower_mean_j_m`` / ``follower_ci95_j_m``
+    (NaN for the solo fish); ``settings`` the controller's table."""
+
+    group: str
+    controller: str
+    settings: "JsonObject"
+    fish: np.ndarray
+    column: np.ndarray
+    cot_j_m: np.ndarray
+    cot_ci95_j_m: np.ndarray
+    net_cot_j_m: np.ndarray
+    net_cot_ci95_j_m: np.ndarray
+    lag_rad: np.ndarray
+    cot_per_seed: np.ndarray
+    learned_lag_rad: Optional[np.ndarray]
+    group_mean_j_m: float
+    group_ci95_j_m: float
+    follower_mean_j_m: float
+    follower_ci95_j_m: float
+
+
+class EnergyRecord(TypedDict):
+    """One row of :meth:`FormationEnergyResult.records`."""
+
+    group: str
+    controller: str
+    fish: int
+    column: int
+    cot_j_m: float
+    cot_ci95_j_m: float
+    net_cot_j_m: float
+    net_cot_ci95_j_m: float
+    lag_rad: float
+
+
+@dataclass
+class FormationEnergyResult:
+    """The formation energy comparison (issue 18 part 5;
+    docs/formation-energy.md): ``results`` one :class:`GroupEnergy` per
+    (group, controller), groups outermost; the flume (``flume_speed_m_s``,
+    ``flume_speed_measured``), ``freq_hz``, ``body_length_m``, the spacings,
+    ``seeds`` and the measured interval ``measured_s``; ``summary`` the run's
+    whole summary (``shoal sim run --json``)."""
+
+    summary: "JsonObject"
+    freq_hz: float
+    flume_speed_m_s: float
+    flume_speed_measured: bool
+    body_length_m: float
+    column_spacing_m: float
+    lateral_spacing_m: float
+    seeds: int
+    measured_s: float
+    results: List[GroupEnergy]
+
+    def get(self, group: str, controller: str) -> GroupEnergy:
+        """The result of ``group`` under the first controller named
+        ``controller`` ("antiphase", "model", "seeking"); KeyError if none."""
+        for r in self.results:
+            if r.group == group and r.controller == controller:
+                return r
+        raise KeyError((group, controller))
+
+    def records(self) -> List[EnergyRecord]:
+        """The table as one record per (group, controller, fish): group,
+        controller, fish, column, cot_j_m, cot_ci95_j_m, net_cot_j_m,
+        net_cot_ci95_j_m, lag_rad (e.g. for ``pandas.DataFrame``)."""
+        out: List[EnergyRecord] = []
+        for r in self.results:
+            for k in range(r.fish.size):
+                out.append({"group": r.group, "controller": r.controller,
+                            "fish": int(r.fish[k]), "column": int(r.column[k]),
+                            "cot_j_m": float(r.cot_j_m[k]), "cot_ci95_j_m": float(r.cot_ci95_j_m[k]),
+                            "net_cot_j_m": float(r.net_cot_j_m[k]),
+                            "net_cot_ci95_j_m": float(r.net_cot_ci95_j_m[k]),
+                            "lag_rad": float(r.lag_rad[k])})
+        return out
+
+
+def _group_energy(g: Any) -> GroupEnergy:
+    fish = g["fish"]
+    learned = [f.get("learned_lag_rad") for f in fish]
+    learned_arr: Optional[np.ndarray] = None
+    if any(x is not None for x in learned):
+        width = max(len(x) for x in learned if x is not None)
+        learned_arr = np.full((len(fish), width), np.nan)
+        for i, x in enumerate(learned):
+            if x is not None:
+                learned_arr[i, : len(x)] = [_f(v) for v in x]
+    fm = g.get("follower_mean_j_m")
+    return GroupEnergy(
+        group=str(g["group"]), controller=str(g["controller"]), settings=g["settings"],
+        fish=np.array([f["fish"] for f in fish], dtype=np.int64),
+        column=np.array([f["column"] for f in fish], dtype=np.int64),
+        cot_j_m=np.array([_f(f["cot_j_m"]["mean"]) for f in fish]),
+        cot_ci95_j_m=np.array([_f(f["cot_j_m"]["ci95"]) for f in fish]),
+        net_cot_j_m=np.array([_f(f["net_cot_j_m"]["mean"]) for f in fish]),
+        net_cot_ci95_j_m=np.array([_f(f["net_cot_j_m"]["ci95"]) for f in fish]),
+        lag_rad=np.array([_f(f.get("lag_rad")) for f in fish]),
+        cot_per_seed=np.array([[_f(v) for v in f["cot_per_seed"]] for f in fish], dtype=float),
+        learned_lag_rad=learned_arr,
+        group_mean_j_m=_f(g["group_mean_j_m"]["mean"]), group_ci95_j_m=_f(g["group_mean_j_m"]["ci95"]),
+        follower_mean_j_m=math.nan if fm is None else _f(fm["mean"]),
+        follower_ci95_j_m=math.nan if fm is None else _f(fm["ci95"]),
+    )
+
+
+def _formation_energy_result(summary: "JsonObject") -> FormationEnergyResult:
+    fe: Any = summary["formation_energy"]
+    return FormationEnergyResult(
+        summary=summary, freq_hz=_f(fe["freq_hz"]), flume_speed_m_s=_f(fe["flume_speed_m_s"]),
+        flume_speed_measured=bool(fe["flume_speed_measured"]), body_length_m=_f(fe["body_length_m"]),
+        column_spacing_m=_f(fe["column_spacing_m"]), lateral_spacing_m=_f(fe["lateral_spacing_m"]),
+        seeds=int(fe["seeds"]), measured_s=_f(fe["measured_s"]),
+        results=[_group_energy(g) for g in fe["results"]],
+    )
+
+
+def formation_energy(
+    scenario: Optional[str] = None,
+    *,
+    groups: Optional[Sequence[str]] = None,
+    controllers: Optional[Sequence[Mapping[str, Any]]] = None,
+    seeds: Optional[int] = None,
+    freq: Optional[float] = None,
+    speed: Optional[float] = None,
+    column_spacing: Optional[float] = None,
+    lateral_spacing: Optional[float] = None,
+    diamond: Optional[Sequence[int]] = None,
+    gamma: Optional[float] = None,
+    coupling_start: Optional[float] = None,
+    settle: Optional[float] = None,
+    duration: Optional[float] = None,
+    dt: Optional[float] = None,
+    seed: Optional[int] = None,
+    wake: Optional[Mapping[str, Any]] = None,
+    threads: Optional[int] = None,
+    progress: ProgressArg = False,
+    **more: Any,
+) -> FormationEnergyResult:
+    """The formation energy comparison (issue 18 part 5, ``kind =
+    "formation_energy"``): the cost of transport of every fish of the solo
+    fish, the pair and the diamond under each formation controller, with
+    95 % CIs over ``seeds`` replicates.
+
+    ``scenario``: TOML text or a ``.toml`` path of ``kind =
+    "formation_energy"`` (None: scenarios/formation_energy.toml, 3 groups x
+    4 controllers x 5 seeds of 50 s: long). The keywords given replace the
+    scenario's ``[formation_energy]`` keys (``groups`` of "solo", "pair",
+    "diamond"; ``controllers`` a list of tables such as ``{"kind":
+    "antiphase"}`` or ``{"kind": "model", "intercept_rad": -10.7,
+    "slope_rad_per_m": 37.78, "pattern": "ahead"}``; any other key of the
+    table through ``**more``, e.g. ``rate=10.0``), its ``duration``, ``dt``,
+    ``seed`` and ``[wake]``. Errors, threads, interruption, progress and
+    bit-for-bit equality with ``shoal sim run --json`` as
+    :func:`phase_matching`."""
+    text, file = (None, "<string>") if scenario is None else _scenario_text(scenario)
+    ov = _overrides(
+        groups=None if groups is None else [str(g) for g in groups],
+        controllers=None if controllers is None else [dict(c) for c in controllers],
+        seeds=_count("seeds", seeds), freq=freq, speed=speed, column_spacing=column_spacing,
+        lateral_spacing=lateral_spacing,
+        diamond=None if diamond is None else [_count("diamond", c) for c in diamond],
+        gamma=gamma, coupling_start=coupling_start, settle=settle)
+    ov.update(more)
+    cb, close = _progress(progress, "formation energy")
+    try:
+        summary = _shoal.sim_formation_energy(
+            text, file, overrides=ov, duration=duration, dt=dt, seed=_count("seed", seed),
+            wake=None if wake is None else dict(wake), threads=_count("threads", threads),
+            progress=cb)
+    finally:
+        close()
+    return _formation_energy_result(summary)

@@ -11,6 +11,7 @@ mod cli;
 mod control;
 mod cpg;
 pub mod errors;
+mod experiments;
 mod fish;
 mod formation;
 mod games5;
@@ -43,6 +44,7 @@ fn _shoal(m: &Bound<'_, PyModule>) -> PyResult<()> {
     cli::register(m)?;
     control::register(m)?;
     cpg::register(m)?;
+    experiments::register(m)?;
     fish::register(m)?;
     formation::register(m)?;
     games5::register(m)?;

@@ -191,6 +191,32 @@ fn sim_run<'py>(
     let ne = errs.len();
     d.set_item("antiphase_error", errs.into_pyarray(py))?;
     d.set_item("phase_differences", arr2(diffs, ne, np)?)?;
+    // Mixed shoal (`kind = "shoal"`): the fish agents of every logged
+    // frame, (frames, agents, 3) = x, y (m), heading (rad); empty otherwise.
+    let (agents, na_frames, na) = match &out.agents {
+        Some(r) => {
+            let na = r.frames.first().map_or(0, Vec::len);
+            let v: Vec<f64> = r
+                .frames
+                .iter()
+                .flat_map(|f| f.iter().flat_map(|a| [a.x, a.y, a.heading]))
+                .collect();
+            (v, r.frames.len(), na)
+        }
+        None => (Vec::new(), 0, 0),
+    };
+    if agents.len() != na_frames * na * 3 {
+        return Err(errors::parameter(
+            "the agents' frames do not all hold the same number of agents",
+        ));
+    }
+    d.set_item(
+        "agents",
+        agents
+            .into_pyarray(py)
+            .reshape([na_frames, na, 3])
+            .map_err(|e| errors::parameter(e.to_string()))?,
+    )?;
     Ok(d)
 }
 

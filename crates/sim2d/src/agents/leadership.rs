@@ -199,6 +199,17 @@ pub fn sweep(
     s: &LeadershipSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<LeadershipPoint>, SimError> {
+    sweep_until(s, progress, &|| false)
+}
+
+/// [`sweep`], ending early with an error once `stop` returns true (checked
+/// before every run). Without a stop the result is [`sweep`]'s, bit for
+/// bit.
+pub fn sweep_until(
+    s: &LeadershipSettings,
+    progress: &(dyn Fn(u64) + Sync),
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<LeadershipPoint>, SimError> {
     s.validate()?;
     let cells: Vec<(usize, usize)> = (0..s.sizes.len())
         .flat_map(|a| (0..s.fractions.len()).map(move |b| (a, b)))
@@ -209,6 +220,9 @@ pub fn sweep(
     let results: Vec<(f64, bool)> = units
         .par_iter()
         .map(|&(c, run)| {
+            if stop() {
+                return Err(super::states::stopped());
+            }
             let (a, b) = cells[c];
             let n = s.sizes[a];
             let k = informed_count(n, s.fractions[b]);

@@ -232,6 +232,23 @@ pub fn sweep(
     s: &SweepSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<StatePoint>, SimError> {
+    sweep_until(s, progress, &|| false)
+}
+
+/// The error of a sweep whose `stop` returned true (the caller asked it to
+/// end, e.g. Ctrl-C in the Python bindings).
+pub(crate) fn stopped() -> SimError {
+    SimError::param("sweep", "stopped before its end")
+}
+
+/// [`sweep`], ending early with an error once `stop` returns true (checked
+/// before every run; a run started finishes). Without a stop the result
+/// is [`sweep`]'s, bit for bit.
+pub fn sweep_until(
+    s: &SweepSettings,
+    progress: &(dyn Fn(u64) + Sync),
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<StatePoint>, SimError> {
     s.validate()?;
     let units: Vec<(usize, u64)> = (0..s.delta_ro.len())
         .flat_map(|k| (0..s.runs).map(move |r| (k, r)))
@@ -239,6 +256,9 @@ pub fn sweep(
     let results: Vec<(f64, f64)> = units
         .par_iter()
         .map(|&(k, run)| {
+            if stop() {
+                return Err(stopped());
+            }
             let r = match s.space {
                 Space::Three => fresh_run::<3>(s, k, run),
                 Space::Two => fresh_run::<2>(s, k, run),
@@ -260,6 +280,7 @@ fn branch_run<const D: usize>(
     s: &SweepSettings,
     increasing: bool,
     run: u64,
+    stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<Vec<(f64, f64)>, SimError> {
     // Points 1_000_000 + 0/1 keep these streams apart from `sweep`'s.
     let mut r = rng(s.seed, 1_000_000 + u64::from(!increasing), run);
@@ -279,6 +300,9 @@ fn branch_run<const D: usize>(
     let mut shoal = Shoal::new(p, 0.0, agents, r)?;
     let mut out = vec![(0.0, 0.0); s.delta_ro.len()];
     for k in order {
+        if stop() {
+            return Err(stopped());
+        }
         shoal.set_delta_ro(s.delta_ro[k])?;
         out[k] = measure(&mut shoal, s.settle_steps, s.measure_steps);
     }
@@ -293,6 +317,17 @@ pub fn hysteresis(
     s: &SweepSettings,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Hysteresis, SimError> {
+    hysteresis_until(s, progress, &|| false)
+}
+
+/// [`hysteresis`], ending early with an error once `stop` returns true
+/// (checked before every point of a branch). Without a stop the result is
+/// [`hysteresis`]'s, bit for bit.
+pub fn hysteresis_until(
+    s: &SweepSettings,
+    progress: &(dyn Fn(u64) + Sync),
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Hysteresis, SimError> {
     s.validate()?;
     let units: Vec<(bool, u64)> = [true, false]
         .into_iter()
@@ -302,8 +337,8 @@ pub fn hysteresis(
         .par_iter()
         .map(|&(inc, run)| {
             let r = match s.space {
-                Space::Three => branch_run::<3>(s, inc, run),
-                Space::Two => branch_run::<2>(s, inc, run),
+                Space::Three => branch_run::<3>(s, inc, run, stop),
+                Space::Two => branch_run::<2>(s, inc, run, stop),
             };
             progress(s.delta_ro.len() as u64);
             r

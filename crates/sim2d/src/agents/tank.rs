@@ -648,6 +648,32 @@ pub fn tank_leadership(
     runs: u64,
     progress: &(dyn Fn(u64) + Sync),
 ) -> Result<Vec<TankLeadershipPoint>, SimError> {
+    tank_leadership_until(base, robots, runs, progress, &|| false)
+}
+
+/// A run's monitor that stops it once `stop` returns true.
+struct StopMonitor<'a>(&'a (dyn Fn() -> bool + Sync));
+
+impl Monitor for StopMonitor<'_> {
+    fn tick(&mut self, _: &RunOutput, _: f64) -> Flow {
+        if (self.0)() {
+            Flow::Stop
+        } else {
+            Flow::Continue
+        }
+    }
+}
+
+/// [`tank_leadership`], ending early with an error once `stop` returns
+/// true (checked before and during every run). Without a stop the result
+/// is [`tank_leadership`]'s, bit for bit.
+pub fn tank_leadership_until(
+    base: &Scenario,
+    robots: &[usize],
+    runs: u64,
+    progress: &(dyn Fn(u64) + Sync),
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<Vec<TankLeadershipPoint>, SimError> {
     let sh = base
         .shoal
         .clone()
@@ -679,7 +705,13 @@ pub fn tank_leadership(
             }
             s.shoal = Some(shk.clone());
             s.validate()?;
-            let out = run_shoal(&s, &shk, &mut crate::output::Quiet)?;
+            if stop() {
+                return Err(super::states::stopped());
+            }
+            let out = run_shoal(&s, &shk, &mut StopMonitor(stop))?;
+            if out.summary.interrupted || stop() {
+                return Err(super::states::stopped());
+            }
             progress(1);
             let sum = out.summary.shoal.unwrap_or_default();
             let (acc, arr) = match (sum.accuracy, sum.arrived) {
