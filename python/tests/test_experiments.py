@@ -83,7 +83,7 @@ def same(a: Any, b: Any, path: str = "") -> None:
         assert len(a) == len(b), path
         for i, (x, y) in enumerate(zip(a, b)):
             same(x, y, f"{path}[{i}]")
-    elif b is None:
+    elif b is None or (isinstance(b, float) and math.isnan(b)):
         assert a is None or (isinstance(a, float) and math.isnan(a)), (path, a)
     elif isinstance(b, float) or isinstance(a, float):
         assert float(a) == float(b), (path, a, b)
@@ -119,6 +119,19 @@ def test_phase_matching_equals_the_cli(pm: sim.PhaseMatchingResult, pm_file: Pat
     assert bits(pm.optimal_lag_rad) == bits(np.array([r["optimal_phase_rad"] for r in rows]))
     assert pm.slope_rad_per_m == cli["phase_matching"]["slope_rad_per_m"]
     assert pm.intercept_rad == cli["phase_matching"]["intercept_rad"]
+
+
+def test_sim_run_gives_the_same_summary(pm: sim.PhaseMatchingResult) -> None:
+    # sim.run runs the kind too (a summary, no frames): the same numbers.
+    r = sim.run(PM)
+    same(pm.summary, r.summary)
+    assert r.t.shape == (0,) and r.pose.shape == (0, 0, 3)
+
+
+def test_progress_bar(capsys: pytest.CaptureFixture[str]) -> None:
+    r = agents.states(**STATES, progress=True)
+    assert r.p.shape == (3,)
+    assert "states" in capsys.readouterr().err
 
 
 def test_phase_matching_arrays_are_consistent(pm: sim.PhaseMatchingResult) -> None:

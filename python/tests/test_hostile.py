@@ -138,6 +138,17 @@ BASE = {
     "shoal.sim.turn": {"duration": "0.1"},
     "shoal.sim.obstacle": {"duration": "0.1"},
     "shoal.sim.formation": {"duration": "0.1"},
+    # The experiments of issues 18 and 19 (test_experiments.py's reduced sizes).
+    "shoal.sim.experiment_scenario": {"name": "'phase_matching'"},
+    "shoal.sim.phase_matching": {"distances": "[1.3, 1.5]", "phases": "4", "periods": "1",
+                                 "speed": "0.39", "duration": "1.5"},
+    "shoal.sim.formation_energy": {"groups": "['pair']", "controllers": "[{'kind': 'antiphase'}]",
+                                   "seeds": "2", "speed": "0.39", "settle": "1.0",
+                                   "coupling_start": "0.5", "duration": "2.0"},
+    "shoal.agents.states": {"n": "12", "delta_ro": "[0.0, 2.0, 12.0]", "settle": "60", "measure": "30"},
+    "shoal.agents.hysteresis": {"n": "12", "delta_ro": "[0.0, 2.0, 12.0]", "settle": "60", "measure": "30"},
+    "shoal.agents.informed": {"sizes": "[10, 20]", "fractions": "[0.0, 0.2]", "steps": "90", "runs": "2"},
+    "shoal.agents.leadership": {"fish": "6", "robots": "[0, 1]", "duration": "1.0", "runs": "1"},
 }
 
 # Defects found by the harness that are not fixed yet, as (function,
