@@ -235,8 +235,12 @@ def test_formation_energy_equals_the_cli(tmp_path: Path) -> None:
     # One seed changes every replicate's initial phases: another result.
     r2 = sim.formation_energy(FE, seed=2, groups=["pair"], threads=1)
     assert bits(r2.results[0].cot_j_m) != bits(r.get("pair", "antiphase").cot_j_m)
-    r3 = sim.formation_energy(FE, seed=2, groups=["pair"], threads=2)
-    assert bits(r3.results[1].cot_per_seed) == bits(r2.results[1].cot_per_seed)
+    # The same scenario written as text (no overrides, so no serde round
+    # trip of the table) on another number of threads: the same bits.
+    text = FE.replace('groups = ["solo", "pair"]', 'groups = ["pair"]').replace(
+        'kind = "formation_energy"', 'kind = "formation_energy"\nseed = 2')
+    r3 = sim.formation_energy(text, threads=2)
+    same(r3.summary, r2.summary)
 
 
 @pytest.mark.parametrize("kw, needle", [
