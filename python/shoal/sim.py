@@ -346,7 +346,8 @@ def _overrides(**kw: object) -> Dict[str, object]:
 
 def experiment_scenario(name: str) -> str:
     """The shipped scenario of an experiment, as TOML: ``"phase_matching"``
-    (scenarios/phase_matching.toml), ``"formation_energy"`` or
+    (scenarios/phase_matching.toml), ``"phase_matching_offset"`` (the same,
+    the follower 0.31 BL aside), ``"formation_energy"`` or
     ``"mixed_shoal"`` (a ``kind = "shoal"`` run for :func:`run`)."""
     return _shoal.sim_experiment_scenario(name)
 
@@ -367,13 +368,15 @@ class PhaseMatchingResult:
     ``intercept_rad`` a, ``slope_rad_per_m`` b (``slope_rad_per_bl`` per
     body length), ``r_squared``; ``predicted_slope_rad_per_m`` = 2 pi f /
     U_wake, ``tow_slope_rad_per_m`` = 2 pi f / U, ``slope_ratio`` = b over the
-    prediction. ``summary`` is the run's whole summary (``shoal sim run
+    prediction; ``lateral_bl`` the follower's left-right offset G (body
+    lengths). ``summary`` is the run's whole summary (``shoal sim run
     --json``)."""
 
     summary: "JsonObject"
     freq_hz: float
     tow_speed_m_s: float
     tow_speed_measured: bool
+    lateral_bl: float
     body_length_m: float
     wake_drift_m_s: float
     wake_speed_m_s: float
@@ -419,7 +422,8 @@ def _phase_matching_result(summary: "JsonObject") -> PhaseMatchingResult:
     return PhaseMatchingResult(
         summary=summary,
         freq_hz=_f(pm["freq_hz"]), tow_speed_m_s=_f(pm["tow_speed_m_s"]),
-        tow_speed_measured=bool(pm["tow_speed_measured"]), body_length_m=_f(pm["body_length_m"]),
+        tow_speed_measured=bool(pm["tow_speed_measured"]), lateral_bl=_f(pm["lateral_bl"]),
+        body_length_m=_f(pm["body_length_m"]),
         wake_drift_m_s=_f(pm["wake_drift_m_s"]), wake_speed_m_s=_f(pm["wake_speed_m_s"]),
         solo_power_w=_f(pm["solo_power_w"]), power=str(pm["power"]),
         distances_bl=col("distance_bl"), distances_m=col("distance_m"), lags_rad=lags,
@@ -445,6 +449,7 @@ def phase_matching(
     periods: Optional[int] = None,
     speed: Optional[float] = None,
     power: Optional[str] = None,
+    lateral: Optional[float] = None,
     duration: Optional[float] = None,
     dt: Optional[float] = None,
     seed: Optional[int] = None,
@@ -461,7 +466,8 @@ def phase_matching(
     (None: scenarios/phase_matching.toml: 9 distances x 16 lags, 8 s each,
     a few minutes). The keywords given replace the scenario's
     ``[phase_matching]`` keys (``freq`` Hz, ``distances`` body lengths,
-    ``phases``, ``periods``, ``speed`` m/s, ``power`` "net"/"positive"), its
+    ``phases``, ``periods``, ``speed`` m/s, ``power`` "net"/"positive",
+    ``lateral`` the follower's left-right offset G in body lengths), its
     ``duration``, ``dt``, ``seed`` and ``[wake]`` keys (a mapping, e.g.
     ``{"decay_time": 1.0}``). Invalid values raise
     :class:`~shoal.errors.ParameterError` (bad TOML :class:`~shoal.errors.ParseError`)
@@ -473,7 +479,7 @@ def phase_matching(
     text, file = (None, "<string>") if scenario is None else _scenario_text(scenario)
     ov = _overrides(freq=freq, distances=_floats("distances", distances),
                     phases=_count("phases", phases), periods=_count("periods", periods),
-                    speed=speed, power=power)
+                    speed=speed, power=power, lateral=lateral)
     cb, close = _progress(progress, "phase matching")
     try:
         summary = _shoal.sim_phase_matching(

@@ -229,15 +229,17 @@ fn sim_formation_energy<'py>(
 }
 
 /// The shipped scenario of an experiment: "phase_matching",
-/// "formation_energy" or "mixed_shoal" (scenarios/<name>.toml), as TOML.
+/// "phase_matching_offset", "formation_energy" or "mixed_shoal"
+/// (scenarios/<name>.toml), as TOML.
 #[pyfunction]
 fn sim_experiment_scenario(name: &str) -> PyResult<&'static str> {
     match name {
         "phase_matching" => Ok(include_str!("../../scenarios/phase_matching.toml")),
+        "phase_matching_offset" => Ok(include_str!("../../scenarios/phase_matching_offset.toml")),
         "formation_energy" => Ok(include_str!("../../scenarios/formation_energy.toml")),
         "mixed_shoal" => Ok(include_str!("../../scenarios/mixed_shoal.toml")),
         other => Err(errors::parameter(format!(
-            "scenario {other:?}: expected \"phase_matching\", \"formation_energy\" or \"mixed_shoal\""
+            "scenario {other:?}: expected \"phase_matching\", \"phase_matching_offset\", \"formation_energy\" or \"mixed_shoal\""
         ))),
     }
 }

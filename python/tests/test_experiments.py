@@ -163,6 +163,22 @@ def test_phase_matching_overrides_threads_and_progress(pm: sim.PhaseMatchingResu
     assert seen and seen[-1] == 1.0 and seen == sorted(seen)
 
 
+def test_phase_matching_lateral_offset(pm: sim.PhaseMatchingResult) -> None:
+    # In line by default; the follower aside changes its power, and the
+    # shipped offset scenario is the shipped sweep at G = 0.31 BL.
+    assert pm.lateral_bl == 0.0
+    r = sim.phase_matching(PM, lateral=0.31)
+    assert r.lateral_bl == 0.31 and r.summary["phase_matching"]["lateral_bl"] == 0.31
+    assert r.power_w.shape == pm.power_w.shape
+    assert not np.array_equal(r.power_w, pm.power_w)
+    off = sim.experiment_scenario("phase_matching_offset")
+    inline = sim.experiment_scenario("phase_matching")
+    assert "[phase_matching]\n" in inline and "lateral = 0.31" in off
+    moved = inline.replace("[phase_matching]\n", "[phase_matching]\nlateral = 0.31\n")
+    assert sim.normalize(off) == sim.normalize(moved)
+    assert sim.normalize(off) != sim.normalize(inline)
+
+
 @pytest.mark.parametrize("kw, needle", [
     (dict(freq=float("nan")), "phase_matching.freq"),
     (dict(freq=5.0), "phase_matching.freq"),
@@ -174,6 +190,9 @@ def test_phase_matching_overrides_threads_and_progress(pm: sim.PhaseMatchingResu
     (dict(speed=-0.1), "phase_matching.speed"),
     (dict(speed=float("inf")), "phase_matching.speed"),
     (dict(power="gross"), "unknown variant"),
+    (dict(lateral=-0.1), "phase_matching.lateral"),
+    (dict(lateral=float("nan")), "phase_matching.lateral"),
+    (dict(lateral=2.5), "phase_matching.lateral"),
     (dict(duration=0.5), "duration"),
     (dict(dt=float("nan")), "dt"),
     (dict(wake={"decay_time": -1.0}), "decay_time"),
@@ -197,6 +216,7 @@ def test_experiment_scenarios_and_kinds() -> None:
     with pytest.raises(ParameterError, match="expected"):
         sim.experiment_scenario("nope")
     for name, kind in [("phase_matching", "phase_matching"),
+                       ("phase_matching_offset", "phase_matching"),
                        ("formation_energy", "formation_energy"), ("mixed_shoal", "shoal")]:
         text = sim.experiment_scenario(name)
         assert f'kind = "{kind}"' in text
