@@ -1,11 +1,12 @@
 //! [`FishController`]: the complete on-board program of one robotic fish
 //! (section 2.1), one call per control tick.
 
+use shoal_cpg::feedback::HeadingFeedback;
 use shoal_cpg::{Command, Cpg, CpgState, LinearCpg, SpeedTable, TimeStep, TransitionLayer};
 use shoal_formation::PhaseLaw;
 use shoal_link::{
     AckResult, Angle, BROADCAST, Decoder, DecoderStats, Feedback, Freq, FreqCoarse, Message, Mode,
-    Packet, Phase, Phase16, SetCpg, SetGait, Voltage,
+    Packet, Phase, Phase16, SetCpg, SetGait, SetHeading, Voltage,
 };
 
 use crate::config::{Estimator, FishConfig, SafeAction};
@@ -18,6 +19,32 @@ use crate::{FishFloat, k, zero};
 /// late call; beyond it the step clock skips ahead (counted in
 /// [`Status::overruns`]).
 pub const MAX_STEPS_PER_TICK: u32 = 16;
+
+/// The largest heading-hold gain the fish accepts (rad of offset per rad of
+/// heading error). A sanity bound, not the stability bound: the loop is
+/// stable for k kappa < 2 beta (Routh-Hurwitz, [`shoal_cpg::HeadingLoop`]),
+/// and the turn rate per offset kappa is the plant's, which only the host
+/// (or a measurement on the robot) knows. At k = 50 a heading error of
+/// 0.02 rad (1 degree) already saturates a 1 rad offset.
+pub const MAX_HEADING_GAIN: f64 = 50.0;
+
+/// The heading hold in force (section 7.2, issue 18): the target heading
+/// and the feedback law u = [1, 1, 0] sat(-k wrap(psi_ref - psi)) on the
+/// offsets, as the transition layer spreads X.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HeadingHold<T> {
+    target: T,
+    law: HeadingFeedback<T, 3>,
+}
+
+/// `x` reduced to [-pi, pi) (NaN stays NaN).
+fn wrap_pi<T: FishFloat>(x: T) -> T {
+    let pi = <T as num_traits::FloatConst>::PI();
+    let tau = pi + pi;
+    let w = x - tau * num_traits::Float::floor((x + pi) / tau);
+    // Rounding can land exactly on +pi for x just below an odd multiple.
+    if w >= pi { w - tau } else { w }
+}
 
 /// What one control tick produces.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -67,6 +94,22 @@ pub struct Status<T> {
     pub neighbours_heard: u8,
     /// Control ticks that were too late to catch up.
     pub overruns: u32,
+    /// Whether the heading hold is set (SET_HEADING or
+    /// [`FishController::set_heading_hold`]); it steers only while the
+    /// mode is swim.
+    pub heading_hold: bool,
+    /// The last heading sensor reading psi (rad, reduced to [-pi, pi); 0
+    /// before the first).
+    pub heading: T,
+    /// The hold's target heading psi_ref (rad, in [-pi, pi); 0 without a
+    /// hold).
+    pub heading_target: T,
+    /// The heading error psi_ref - psi wrapped to [-pi, pi) (rad; 0 without
+    /// a hold).
+    pub heading_error: T,
+    /// The steering offset the hold applied in the last tick, X = u_1 (rad;
+    /// 0 when it did not steer).
+    pub steer_x: T,
     /// Link counters.
     pub link: LinkStats,
     /// Decoder counters (frames, drops by reason).
@@ -118,6 +161,9 @@ pub struct FishController<T: FishFloat, const ROWS: usize = 16, const NB: usize 
     last_correction: T,
     neighbours_heard: u8,
     overruns: u32,
+    heading: Option<HeadingHold<T>>,
+    yaw: T,
+    steer_x: T,
 }
 
 /// Quantizes `v` to the nearest integer step of `steps` per unit, clamped to
@@ -197,6 +243,9 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
             last_correction: zero(),
             neighbours_heard: 0,
             overruns: 0,
+            heading: None,
+            yaw: zero(),
+            steer_x: zero(),
         })
     }
 
@@ -226,6 +275,9 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
         self.last_correction = zero();
         self.neighbours_heard = 0;
         self.overruns = 0;
+        self.heading = None;
+        self.yaw = zero();
+        self.steer_x = zero();
     }
 
     /// The configuration.
@@ -357,6 +409,77 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
         Ok(())
     }
 
+    /// The heading sensor input (an IMU or compass yaw, or the camera's
+    /// heading), rad, counter-clockwise positive, any finite value (reduced
+    /// to [-pi, pi) here): firmware passes it before each
+    /// [`tick`](Self::tick), which uses the last reading given. A
+    /// non-finite reading is refused (error, the previous reading stays).
+    pub fn set_heading(&mut self, yaw: T) -> Result<()> {
+        if !num_traits::Float::is_finite(yaw) {
+            return Err(config("heading", "must be finite"));
+        }
+        self.yaw = wrap_pi(yaw);
+        Ok(())
+    }
+
+    /// Switches the heading hold on (as a SET_HEADING with hold would):
+    /// while the mode is swim the offset is X = sat(-k wrap(psi_ref - psi))
+    /// from the heading sensor ([`set_heading`](Self::set_heading)), applied
+    /// inside the CPG ([`LinearCpg::advance_steered`], the shifted offset
+    /// target of eq. 3.6), instead of the last SET_GAIT's X; the gait's
+    /// frequency stays. `target` (rad) is any finite heading (reduced to
+    /// [-pi, pi)); `gain` k in (0, [`MAX_HEADING_GAIN`]]; `limit` (rad, the
+    /// saturation of |X|) in (0, the transition layer's largest |X|]. The
+    /// closed loop is stable for 0 < k kappa < 2 beta
+    /// ([`shoal_cpg::HeadingLoop`]); checking k against the robot's kappa
+    /// is the host's part. Errors: the values outside those ranges; the
+    /// hold in force is then unchanged.
+    pub fn set_heading_hold(&mut self, target: T, gain: T, limit: T) -> Result<()> {
+        if !num_traits::Float::is_finite(target) {
+            return Err(config("heading.target", "must be finite"));
+        }
+        if !(gain > zero() && gain <= k::<T>(MAX_HEADING_GAIN)) {
+            return Err(config("heading.gain", "must be in (0, 50]"));
+        }
+        if !(limit > zero() && limit <= self.layer.max_direction()) {
+            return Err(config(
+                "heading.limit",
+                "must be in (0, the transition layer's largest |X|]",
+            ));
+        }
+        let one = k::<T>(1.0);
+        let law = HeadingFeedback::new(gain, limit, [one, one, zero()])?;
+        let was = self.heading;
+        self.heading = Some(HeadingHold {
+            target: wrap_pi(target),
+            law,
+        });
+        if self.mode == Mode::Swim && self.regait() != AckResult::Accepted {
+            self.heading = was;
+            return Err(config(
+                "heading",
+                "the gait in force could not be re-commanded",
+            ));
+        }
+        Ok(())
+    }
+
+    /// Switches the heading hold off: the last SET_GAIT's X is in force
+    /// again (when swimming).
+    pub fn clear_heading_hold(&mut self) {
+        if self.heading.take().is_some() && self.mode == Mode::Swim {
+            // The gait in force was accepted with this X, so this cannot fail.
+            let _ = self.regait();
+        }
+        self.steer_x = zero();
+    }
+
+    /// Re-commands the gait in force (cmd_nu, cmd_x) through the transition
+    /// layer, with the base offset 0 when the hold steers.
+    fn regait(&mut self) -> AckResult {
+        self.apply_gait(self.cmd_nu, self.cmd_x, self.heading.is_some())
+    }
+
     /// Shifts every CPG phase by `delta` (rad, finite): initial conditions
     /// of an experiment (e.g. the formation's random start phases).
     pub fn shift_phases(&mut self, delta: T) -> Result<()> {
@@ -385,6 +508,14 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
             coupling: self.last_correction,
             neighbours_heard: self.neighbours_heard,
             overruns: self.overruns,
+            heading_hold: self.heading.is_some(),
+            heading: self.yaw,
+            heading_target: self.heading.map(|h| h.target).unwrap_or(zero()),
+            heading_error: self
+                .heading
+                .map(|h| wrap_pi(h.target - self.yaw))
+                .unwrap_or(zero()),
+            steer_x: self.steer_x,
             link: self.link.stats,
             decoder: *self.decoder.stats(),
         }
@@ -428,6 +559,13 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
             .unwrap_or(core::num::NonZeroU64::MIN);
         let due = (now / period).saturating_sub(self.steps);
         let n = due.min(u64::from(MAX_STEPS_PER_TICK));
+        // The heading hold steers while swimming, from the last sensor
+        // reading (held over the tick's steps).
+        let steer = match self.heading {
+            Some(h) if self.mode == Mode::Swim => Some(h.law.shift(h.target - self.yaw)),
+            _ => None,
+        };
+        self.steer_x = steer.map(|u| u[0]).unwrap_or(zero());
         for _ in 0..n {
             // The correction is held over the step (zero-order hold, as
             // shoal-cpg's step_corrected): own phase and neighbour
@@ -435,7 +573,12 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
             let t = self.steps * period.get();
             self.steps += 1;
             let correction = self.correction(t);
-            self.cpg.advance(self.dt, &[correction, zero(), zero()]);
+            match &steer {
+                None => self.cpg.advance(self.dt, &[correction, zero(), zero()]),
+                Some(u) => self
+                    .cpg
+                    .advance_steered(self.dt, &[correction, zero(), zero()], u),
+            }
             // The getters read the CPG's own layout (`state()` would
             // convert all of it: ~100 instructions a call on the fish).
             let phi0 = self.cpg.phases()[0];
@@ -539,7 +682,9 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
         match *m {
             Message::SetGait(g) => self.apply_gait_msg(g),
             Message::SetCpg(c) => self.apply_cpg_msg(&c),
+            Message::SetHeading(h) => self.apply_heading_msg(h),
             Message::Stop => {
+                self.heading = None;
                 let r = self.apply_stop();
                 self.mode = Mode::Idle;
                 r
@@ -551,11 +696,25 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
     fn apply_gait_msg(&mut self, g: SetGait) -> AckResult {
         let nu = from_raw::<T>(i32::from(g.nu.0), Freq::STEPS);
         let x = from_raw::<T>(i32::from(g.x.0), Angle::STEPS);
-        let r = self.apply_gait(nu, x);
+        let r = self.apply_gait(nu, x, self.heading.is_some());
         if r == AckResult::Accepted {
             self.mode = Mode::Swim;
         }
         r
+    }
+
+    fn apply_heading_msg(&mut self, h: SetHeading) -> AckResult {
+        if !h.hold {
+            self.clear_heading_hold();
+            return AckResult::Accepted;
+        }
+        let target = from_raw::<T>(i32::from(h.target.0), Angle::STEPS);
+        let gain = from_raw::<T>(i32::from(h.gain.0), shoal_link::Gain::STEPS);
+        let limit = from_raw::<T>(i32::from(h.limit.0), shoal_link::Amplitude::STEPS);
+        match self.set_heading_hold(target, gain, limit) {
+            Ok(()) => AckResult::Accepted,
+            Err(_) => AckResult::Rejected,
+        }
     }
 
     fn apply_cpg_msg(&mut self, c: &SetCpg) -> AckResult {
@@ -570,6 +729,9 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
         );
         match cmd.map(|cmd| self.cpg.set_command(cmd)) {
             Ok(Ok(())) => {
+                // SET_CPG sets every offset itself: it ends the hold.
+                self.heading = None;
+                self.steer_x = zero();
                 self.cmd_nu = nu;
                 self.cmd_x = g(c.x[0]);
                 self.update_law_omega();
@@ -586,22 +748,35 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
     /// layer refuses the values (outside the table or |X| too large); the
     /// mode becomes `Swim` when accepted.
     pub fn command_gait(&mut self, nu: T, x: T) -> AckResult {
-        let r = self.apply_gait(nu, x);
+        let r = self.apply_gait(nu, x, self.heading.is_some());
         if r == AckResult::Accepted {
             self.mode = Mode::Swim;
         }
         r
     }
 
-    /// Stops undulating (as a STOP frame would) and goes idle.
+    /// Stops undulating (as a STOP frame would) and goes idle; a STOP also
+    /// ends the heading hold.
     pub fn command_stop(&mut self) -> AckResult {
+        self.heading = None;
         let r = self.apply_stop();
         self.mode = Mode::Idle;
         r
     }
 
-    fn apply_gait(&mut self, nu: T, x: T) -> AckResult {
-        match self.layer.command(nu, x).map(|c| self.cpg.set_command(c)) {
+    /// Commands (nu, x) through the transition layer; `steered` (the
+    /// heading hold set, and the gait is the host's, not the safe one): the
+    /// CPG gets offset 0 and the hold steers on top, x is kept as the X in
+    /// force when the hold goes off.
+    fn apply_gait(&mut self, nu: T, x: T, steered: bool) -> AckResult {
+        let cmd = self.layer.command(nu, x).and_then(|c| {
+            if steered {
+                self.layer.command(nu, zero())
+            } else {
+                Ok(c)
+            }
+        });
+        match cmd.map(|c| self.cpg.set_command(c)) {
             Ok(Ok(())) => {
                 self.cmd_nu = nu;
                 self.cmd_x = x;
@@ -613,6 +788,7 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
     }
 
     fn apply_stop(&mut self) -> AckResult {
+        self.steer_x = zero();
         match idle_command(&self.layer).map(|c| self.cpg.set_command(c)) {
             Ok(Ok(())) => {
                 self.cmd_nu = self.layer.table().range().0;
@@ -635,9 +811,12 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
     }
 
     fn enter_safe(&mut self) {
+        // The safe state holds the configured safe gait with its own X (or
+        // stops): the hold, kept, steers again after the host's next
+        // accepted SET_GAIT.
         let ok = match self.cfg.safe {
             SafeAction::Stop => false,
-            SafeAction::Gait { nu, x } => self.apply_gait(nu, x) == AckResult::Accepted,
+            SafeAction::Gait { nu, x } => self.apply_gait(nu, x, false) == AckResult::Accepted,
         };
         if !ok {
             self.apply_stop();

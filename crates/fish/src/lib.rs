@@ -53,7 +53,7 @@ pub mod serve;
 pub mod simulate;
 
 pub use config::{Estimator, FishConfig, SafeAction};
-pub use controller::{FishController, MAX_STEPS_PER_TICK, Status, Tick};
+pub use controller::{FishController, MAX_HEADING_GAIN, MAX_STEPS_PER_TICK, Status, Tick};
 pub use error::{FishError, Result};
 pub use link::{LinkStats, OUTBOX};
 pub use shoal_cpg::{Real, SpeedTable};

@@ -119,6 +119,11 @@ fixed!(
     Amplitude, u16, 10000.0, "amplitude"
 );
 fixed!(
+    /// A non-negative feedback gain (rad per rad) in steps of 1e-3, `u16`:
+    /// 0 ..= 65.535 (the heading hold's k, `SET_HEADING`).
+    Gain, u16, 1000.0, "gain"
+);
+fixed!(
     /// A battery voltage (V) in steps of 50 mV, `u8`: 0 ..= 12.75 V (four Ni-MH
     /// cells, thesis §2.1).
     Voltage, u8, 20.0, "battery"

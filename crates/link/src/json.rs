@@ -8,12 +8,12 @@
 use serde_json::{Map, Value, json};
 
 use crate::error::{Error, Result};
-use crate::fixed::{Angle, Freq, Phase16, Voltage};
+use crate::fixed::{Amplitude, Angle, Freq, Gain, Phase16, Voltage};
 use crate::frame::{Header, Packet};
 use crate::message::*;
 
 /// The JSON `type` names, indexed by message id.
-pub const TYPE_NAMES: [&str; 8] = [
+pub const TYPE_NAMES: [&str; 9] = [
     "heartbeat",
     "ack",
     "timesync",
@@ -22,6 +22,7 @@ pub const TYPE_NAMES: [&str; 8] = [
     "phase",
     "feedback",
     "stop",
+    "set_heading",
 ];
 
 /// Lower-case hex of `bytes`.
@@ -82,6 +83,8 @@ pub fn message_to_json(m: &Message) -> Value {
             "theta": f.theta.iter().map(|v| v.si()).collect::<Vec<_>>(),
             "mode": f.mode.name()}),
         Message::Stop => json!({"type": ty}),
+        Message::SetHeading(h) => json!({"type": ty, "hold": h.hold, "target": h.target.si(),
+            "gain": h.gain.si(), "limit": h.limit.si()}),
     }
 }
 
@@ -201,6 +204,7 @@ pub fn message_from_json(v: &Value) -> Result<Message> {
         "set_cpg" => &["nu", "r", "bias", "x"],
         "phase" => &["phase", "nu"],
         "feedback" => &["t_ms", "phase", "nu", "x", "theta", "mode"],
+        "set_heading" => &["hold", "target", "gain", "limit"],
         _ => &[],
     };
     if !fields.is_empty() || ty == "stop" {
@@ -246,6 +250,20 @@ pub fn message_from_json(v: &Value) -> Result<Message> {
             })
         }
         "stop" => Message::Stop,
+        "set_heading" => {
+            let hold = m
+                .get("hold")
+                .and_then(Value::as_bool)
+                .ok_or_else(|| Error::Parameter("set_heading needs a boolean \"hold\"".into()))?;
+            // The target as given (no reduction to [-pi, pi), so that the
+            // JSON form of any payload round-trips).
+            Message::SetHeading(SetHeading {
+                hold,
+                target: Angle::from_si_named(num(m, "target")?, "target")?,
+                gain: Gain::from_si_named(num(m, "gain")?, "gain")?,
+                limit: Amplitude::from_si_named(num(m, "limit")?, "limit")?,
+            })
+        }
         other => {
             return Err(Error::Parameter(format!(
                 "unknown message type {other:?} (one of {})",
@@ -356,6 +374,8 @@ mod tests {
                 mode: Mode::Swim,
             }),
             Message::Stop,
+            Message::SetHeading(SetHeading::new(-1.25, 3.5, 0.6).unwrap()),
+            Message::SetHeading(SetHeading::off()),
         ];
         for m in msgs {
             let p = Packet::new(200, 4, 9, m).with_epoch(0xE7);

@@ -64,9 +64,9 @@ pub mod transport;
 pub use budget::{Budget, BudgetConfig, budget};
 pub use decoder::{Decoder, DecoderStats};
 pub use error::{Error, Result};
-pub use fixed::{Amplitude, Angle, Freq, FreqCoarse, Phase16, Voltage};
+pub use fixed::{Amplitude, Angle, Freq, FreqCoarse, Gain, Phase16, Voltage};
 pub use frame::{BROADCAST, FLAG_RESPONSE, Header, MAX_WIRE, Packet, VERSION};
 pub use message::{
     Ack, AckResult, Feedback, Heartbeat, Message, MessageSpec, Mode, Phase, SPECS, SetCpg, SetGait,
-    TimeSync,
+    SetHeading, TimeSync,
 };

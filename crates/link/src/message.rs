@@ -7,7 +7,7 @@
 //! per message id; the table is in `docs/link-protocol.md`.
 
 use crate::error::{Error, Result};
-use crate::fixed::{Amplitude, Angle, Freq, FreqCoarse, Phase16, Voltage};
+use crate::fixed::{Amplitude, Angle, Freq, FreqCoarse, Gain, Phase16, Voltage};
 
 /// The CRC used for frames: CRC-16/MCRF4XX (poly 0x1021 reflected, init 0xFFFF,
 /// no final xor; check value 0x6F91), as MAVLink's X.25 checksum.
@@ -205,7 +205,28 @@ pub struct Feedback {
     pub mode: Mode,
 }
 
-/// A message: one of the eight defined types.
+/// SET_HEADING (id 8): the on-board heading hold (issue 18, thesis section
+/// 7.2: sensory feedback inside the CPG). With `hold` the fish steers its
+/// offset from its own heading sensor, X = sat(-k wrap(psi_ref - psi)),
+/// instead of SET_GAIT's X; without it the last SET_GAIT's X is back in
+/// force. The codec checks only that the values are representable; the fish
+/// rejects (ACK `Rejected`) a hold with gain 0 or above its bound, or a
+/// limit outside (0, its largest |X|].
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct SetHeading {
+    /// Whether the hold is on (byte 1) or off (byte 0; other bytes are a
+    /// decoding error).
+    pub hold: bool,
+    /// Target heading psi_ref (1e-4 rad steps, counter-clockwise from the
+    /// sensor's zero; [`SetHeading::new`] reduces it to [-pi, pi)).
+    pub target: Angle,
+    /// Feedback gain k (rad of offset per rad of heading error, 1e-3 steps).
+    pub gain: Gain,
+    /// Saturation of the steering offset |X| (1e-4 rad steps).
+    pub limit: Amplitude,
+}
+
+/// A message: one of the nine defined types.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Message {
     /// See [`Heartbeat`].
@@ -224,6 +245,8 @@ pub enum Message {
     Feedback(Feedback),
     /// STOP (id 7, no payload): go to idle (zero amplitude) now.
     Stop,
+    /// See [`SetHeading`].
+    SetHeading(SetHeading),
 }
 
 /// Static description of one message type.
@@ -257,7 +280,7 @@ macro_rules! spec {
 }
 
 /// Every message type, indexed by id.
-pub const SPECS: [MessageSpec; 8] = [
+pub const SPECS: [MessageSpec; 9] = [
     spec!(
         0,
         "HEARTBEAT",
@@ -290,6 +313,13 @@ pub const SPECS: [MessageSpec; 8] = [
         false
     ),
     spec!(7, "STOP", 0, "STOP", true),
+    spec!(
+        8,
+        "SET_HEADING",
+        7,
+        "SET_HEADING u8:hold i16:psi_ref_1e-4rad u16:gain_1e-3 u16:limit_1e-4rad",
+        true
+    ),
 ];
 
 /// The longest payload (SET_CPG).
@@ -331,6 +361,7 @@ impl Message {
             Message::Phase(_) => 5,
             Message::Feedback(_) => 6,
             Message::Stop => 7,
+            Message::SetHeading(_) => 8,
         }
     }
 
@@ -397,6 +428,12 @@ impl Message {
                 out[16] = m.mode as u8;
             }
             Message::Stop => {}
+            Message::SetHeading(m) => {
+                out[0] = u8::from(m.hold);
+                put_i16(out, 1, m.target.0);
+                put_u16(out, 3, m.gain.0);
+                put_u16(out, 5, m.limit.0);
+            }
         }
         Ok(len)
     }
@@ -461,6 +498,21 @@ impl Message {
                 ],
                 mode: Mode::from_u8(p[16])?,
             }),
+            8 => Message::SetHeading(SetHeading {
+                hold: match p[0] {
+                    0 => false,
+                    1 => true,
+                    v => {
+                        return Err(Error::BadPayload {
+                            field: "hold",
+                            value: v,
+                        });
+                    }
+                },
+                target: Angle(get_i16(p, 1)),
+                gain: Gain(get_u16(p, 3)),
+                limit: Amplitude(get_u16(p, 5)),
+            }),
             _ => Message::Stop,
         })
     }
@@ -496,6 +548,38 @@ impl SetCpg {
                 Angle::from_si_named(x[2], "x3")?,
             ],
         })
+    }
+}
+
+impl SetHeading {
+    /// A hold of heading `target_rad` (any finite value, reduced to
+    /// [-pi, pi) first: headings live on the circle) with gain `gain`
+    /// (>= 0) and offset saturation `limit_rad` (>= 0). Values the payload
+    /// cannot carry are errors; whether the fish accepts them is its own
+    /// check.
+    pub fn new(target_rad: f64, gain: f64, limit_rad: f64) -> Result<Self> {
+        if !target_rad.is_finite() {
+            return Err(Error::NotFinite { field: "target" });
+        }
+        let pi = core::f64::consts::PI;
+        let tau = core::f64::consts::TAU;
+        let mut t = target_rad % tau;
+        if t >= pi {
+            t -= tau;
+        } else if t < -pi {
+            t += tau;
+        }
+        Ok(SetHeading {
+            hold: true,
+            target: Angle::from_si_named(t, "target")?,
+            gain: Gain::from_si_named(gain, "gain")?,
+            limit: Amplitude::from_si_named(limit_rad, "limit")?,
+        })
+    }
+
+    /// The hold switched off (the last SET_GAIT's X in force again).
+    pub fn off() -> Self {
+        SetHeading::default()
     }
 }
 
@@ -554,9 +638,62 @@ mod tests {
             })
         ));
         assert!(matches!(
-            Message::read_payload(8, &[]),
-            Err(Error::UnknownMessage(8))
+            Message::read_payload(9, &[]),
+            Err(Error::UnknownMessage(9))
         ));
+        // SET_HEADING: truncated, over-long, and a hold byte other than 0/1.
+        assert!(matches!(
+            Message::read_payload(8, &[1, 0, 0, 0, 0, 0]),
+            Err(Error::BadLength {
+                msg_id: 8,
+                len: 6,
+                expected: 7
+            })
+        ));
+        assert!(matches!(
+            Message::read_payload(8, &[1, 0, 0, 0, 0, 0, 0, 0]),
+            Err(Error::BadLength { msg_id: 8, .. })
+        ));
+        assert!(matches!(
+            Message::read_payload(8, &[2, 0, 0, 0, 0, 0, 0]),
+            Err(Error::BadPayload {
+                field: "hold",
+                value: 2
+            })
+        ));
+    }
+
+    #[test]
+    fn set_heading_units_round_trip_and_wrap() {
+        let h = SetHeading::new(0.5, 2.0, 0.8).unwrap();
+        assert_eq!(
+            (h.hold, h.target, h.gain, h.limit),
+            (true, Angle(5000), Gain(2000), Amplitude(8000))
+        );
+        let mut buf = [0u8; MAX_PAYLOAD];
+        let m = Message::SetHeading(h);
+        let n = m.write_payload(&mut buf).unwrap();
+        assert_eq!(n, 7);
+        assert_eq!(&buf[..n], &[1, 0x88, 0x13, 0xD0, 0x07, 0x40, 0x1F]);
+        assert_eq!(Message::read_payload(8, &buf[..n]).unwrap(), m);
+        // Headings are reduced to [-pi, pi): 3 pi / 2 is -pi / 2, -7 is
+        // -7 + 2 pi.
+        let pi = core::f64::consts::PI;
+        assert_eq!(
+            SetHeading::new(1.5 * pi, 1.0, 1.0).unwrap().target,
+            Angle(-15708)
+        );
+        let w = SetHeading::new(-7.0, 1.0, 1.0).unwrap().target.si();
+        assert!((w - (-7.0 + 2.0 * pi)).abs() < 1e-4, "{w}");
+        assert!(SetHeading::new(f64::NAN, 1.0, 1.0).is_err());
+        assert!(SetHeading::new(0.0, -0.1, 1.0).is_err());
+        assert!(SetHeading::new(0.0, 70.0, 1.0).is_err());
+        assert!(SetHeading::new(0.0, 1.0, -1.0).is_err());
+        let off = Message::SetHeading(SetHeading::off());
+        let n = off.write_payload(&mut buf).unwrap();
+        assert_eq!(&buf[..n], &[0; 7]);
+        assert_eq!(Message::read_payload(8, &buf[..n]).unwrap(), off);
+        assert!(off.is_command());
     }
 
     #[test]

@@ -93,6 +93,14 @@ fn message() -> impl Strategy<Value = Message> {
                 mode,
             })),
         Just(Message::Stop),
+        (any::<bool>(), angle(), any::<u16>(), any::<u16>()).prop_map(
+            |(hold, target, gain, limit)| Message::SetHeading(SetHeading {
+                hold,
+                target,
+                gain: Gain(gain),
+                limit: Amplitude(limit),
+            })
+        ),
     ]
 }
 

@@ -214,6 +214,19 @@ fn packets() -> Vec<(&'static str, Packet)> {
             "stop_broadcast",
             Packet::new(0, 0, BROADCAST, Message::Stop),
         ),
+        (
+            "set_heading_hold",
+            Packet::new(
+                9,
+                0,
+                3,
+                Message::SetHeading(SetHeading::new(1.25, 2.0, 0.8).unwrap()),
+            ),
+        ),
+        (
+            "set_heading_off",
+            Packet::new(10, 0, 3, Message::SetHeading(SetHeading::off())),
+        ),
     ];
     v.sort_by_key(|(_, p)| p.message.id());
     v
@@ -267,6 +280,8 @@ fn invalid() -> Vec<(&'static str, Vec<u8>, &'static str)> {
     let short_len = f[..f.len() - 3].to_vec(); // SET_GAIT with a 3-byte payload
     // HEARTBEAT (ver 2, epoch 0, seq 0, src 3, broadcast) with mode 7: undefined.
     let bad_mode = vec![0x20, 0, 0, 3, 0xFF, 0, 7, 0, 100, 0];
+    // SET_HEADING (ver 2, epoch 0, seq 0, host 0 to fish 3) with hold byte 2.
+    let bad_hold = vec![0x20, 0, 0, 0, 3, 8, 2, 0, 0, 0, 0, 0, 0];
     vec![
         ("crc_mismatch", cobs_wire(&bad_crc), "crc"),
         ("truncated", w[..w.len() - 4].to_vec(), "incomplete"),
@@ -289,6 +304,11 @@ fn invalid() -> Vec<(&'static str, Vec<u8>, &'static str)> {
         (
             "bad_enum",
             with_crc(&bad_mode, SPECS[0].crc_extra),
+            "bad_payload",
+        ),
+        (
+            "bad_hold",
+            with_crc(&bad_hold, SPECS[8].crc_extra),
             "bad_payload",
         ),
         (
@@ -388,7 +408,7 @@ fn golden_vectors_match_the_file() {
 fn golden_vectors_decode() {
     let text = std::fs::read_to_string(path()).unwrap();
     let v: Value = serde_json::from_str(&text).unwrap();
-    let mut seen = [false; 8];
+    let mut seen = [false; SPECS.len()];
     for vec in v["vectors"].as_array().unwrap() {
         let w = shoal_link::json::from_hex(vec["wire_hex"].as_str().unwrap()).unwrap();
         let p = Packet::decode_wire(&w).unwrap();

@@ -20,7 +20,7 @@
  * every target (the largest layout is a 64-bit host's; a 32-bit target
  * leaves some words unused); checked at compile time.
  */
-#define SHOAL_FISH_WORDS 237
+#define SHOAL_FISH_WORDS 242
 
 /**
  * Capacity of the speed table (rows); the library uses the thesis's table.
@@ -142,6 +142,12 @@ enum ShoalFishStatus
    * A neighbour address equals the fish's own or 255.
    */
   SHOAL_FISH_STATUS_ERR_NEIGHBOURS = -22,
+  /**
+   * A heading reading or a heading-hold value is refused: a non-finite
+   * reading or target, a gain outside (0, 50], or a limit outside
+   * (0, 1] rad.
+   */
+  SHOAL_FISH_STATUS_ERR_HEADING = -23,
 };
 #ifndef __cplusplus
 #if __STDC_VERSION__ >= 202311L
@@ -505,6 +511,28 @@ typedef struct {
    */
   uint32_t queued;
   /**
+   * 1 while the heading hold is set (it steers only in swim mode).
+   */
+  uint8_t heading_hold;
+  /**
+   * The last heading reading (rad, in [-pi, pi)).
+   */
+  float heading;
+  /**
+   * The hold's target heading (rad, in [-pi, pi); 0 without a hold).
+   */
+  float heading_target;
+  /**
+   * The heading error target - heading, wrapped to [-pi, pi) (rad; 0
+   * without a hold).
+   */
+  float heading_error;
+  /**
+   * The offset the hold steered with in the last tick (rad; 0 when it
+   * did not steer).
+   */
+  float steer_x;
+  /**
    * Link counters.
    */
   ShoalFishLinkStats link;
@@ -681,6 +709,44 @@ int32_t shoal_fish_command_gait(ShoalFish *fish, float nu, float x);
  * `fish` as for `shoal_fish_tick`.
  */
 int32_t shoal_fish_command_stop(ShoalFish *fish);
+
+/**
+ * Passes the heading sensor's reading (an IMU or compass yaw, rad,
+ * counter-clockwise positive, any finite value): call it before each
+ * `shoal_fish_tick`, which uses the last reading given. Returns
+ * `SHOAL_FISH_STATUS_OK`, `_ERR_HEADING` (not finite; the previous
+ * reading stays), `_ERR_NULL` or `_ERR_UNINIT`.
+ *
+ * # Safety
+ *
+ * `fish` as for `shoal_fish_tick`.
+ */
+int32_t shoal_fish_set_heading(ShoalFish *fish, float yaw);
+
+/**
+ * Switches the heading hold on, as a SET_HEADING from the host would: in
+ * swim mode the offset becomes X = sat(-gain wrap(target - heading)),
+ * clamped to +-`limit`, instead of the last gait's X. `target` (rad) any
+ * finite heading; `gain` in (0, 50]; `limit` in (0, 1] rad. The loop is
+ * stable for gain * kappa < 2 beta (docs/fish.md, "Heading hold"). A
+ * STOP ends the hold. Returns `SHOAL_FISH_STATUS_OK`, `_ERR_HEADING`
+ * (nothing changes), `_ERR_NULL` or `_ERR_UNINIT`.
+ *
+ * # Safety
+ *
+ * `fish` as for `shoal_fish_tick`.
+ */
+int32_t shoal_fish_set_heading_hold(ShoalFish *fish, float target, float gain, float limit);
+
+/**
+ * Switches the heading hold off (the last gait's X is in force again).
+ * Returns `SHOAL_FISH_STATUS_OK`, `_ERR_NULL` or `_ERR_UNINIT`.
+ *
+ * # Safety
+ *
+ * `fish` as for `shoal_fish_tick`.
+ */
+int32_t shoal_fish_clear_heading_hold(ShoalFish *fish);
 
 /**
  * Writes a snapshot of `fish` to `out`: mode, commanded and measured gait,

@@ -31,7 +31,7 @@ use shoal_link::{AckResult, DecoderStats, MAX_WIRE};
 /// Size of a `ShoalFish` in 64-bit words. Enough for the controller on
 /// every target (the largest layout is a 64-bit host's; a 32-bit target
 /// leaves some words unused); checked at compile time.
-pub const SHOAL_FISH_WORDS: usize = 237;
+pub const SHOAL_FISH_WORDS: usize = 242;
 /// Capacity of the speed table (rows); the library uses the thesis's table.
 pub const SHOAL_FISH_ROWS: usize = 16;
 /// Most formation neighbours of `shoal_fish_set_coupling`.
@@ -132,6 +132,10 @@ pub enum ShoalFishStatus {
     ErrSafe = -21,
     /// A neighbour address equals the fish's own or 255.
     ErrNeighbours = -22,
+    /// A heading reading or a heading-hold value is refused: a non-finite
+    /// reading or target, a gain outside (0, 50], or a limit outside
+    /// (0, 1] rad.
+    ErrHeading = -23,
 }
 
 /// The fish's mode, as in the link's HEARTBEAT and FEEDBACK.
@@ -320,6 +324,18 @@ pub struct ShoalFishStatusOut {
     pub coupling: f32,
     /// Packets waiting for room in a transmit buffer.
     pub queued: u32,
+    /// 1 while the heading hold is set (it steers only in swim mode).
+    pub heading_hold: u8,
+    /// The last heading reading (rad, in [-pi, pi)).
+    pub heading: f32,
+    /// The hold's target heading (rad, in [-pi, pi); 0 without a hold).
+    pub heading_target: f32,
+    /// The heading error target - heading, wrapped to [-pi, pi) (rad; 0
+    /// without a hold).
+    pub heading_error: f32,
+    /// The offset the hold steered with in the last tick (rad; 0 when it
+    /// did not steer).
+    pub steer_x: f32,
     /// Link counters.
     pub link: ShoalFishLinkStats,
     /// Decoder counters.
@@ -344,6 +360,7 @@ fn code(e: &FishError) -> ShoalFishStatus {
             "safe" => S::ErrSafe,
             "neighbours" => S::ErrNeighbours,
             "lags" => S::ErrArgument,
+            "heading" | "heading.target" | "heading.gain" | "heading.limit" => S::ErrHeading,
             _ => S::ErrConfig,
         },
         FishError::TooManyNeighbours { .. } => S::ErrTooManyNeighbours,
@@ -505,6 +522,11 @@ fn status_out(fish: &Controller) -> ShoalFishStatusOut {
         coupling,
         neighbours_heard,
         overruns,
+        heading_hold,
+        heading,
+        heading_target,
+        heading_error,
+        steer_x,
         link,
         decoder,
     } = fish.status();
@@ -525,6 +547,11 @@ fn status_out(fish: &Controller) -> ShoalFishStatusOut {
         r,
         coupling,
         queued: u32::try_from(fish.queued_packets()).unwrap_or(u32::MAX),
+        heading_hold: u8::from(heading_hold),
+        heading,
+        heading_target,
+        heading_error,
+        steer_x,
         link: link_stats(&link),
         decoder: decoder_stats(&decoder),
     }
@@ -958,6 +985,67 @@ pub unsafe extern "C" fn shoal_fish_command_stop(fish: *mut ShoalFish) -> i32 {
     // SAFETY: the caller's contract is `controller_mut`'s.
     match unsafe { controller_mut(fish) } {
         Ok(f) => ack_status(f.command_stop()),
+        Err(e) => e as i32,
+    }
+}
+
+/// Passes the heading sensor's reading (an IMU or compass yaw, rad,
+/// counter-clockwise positive, any finite value): call it before each
+/// `shoal_fish_tick`, which uses the last reading given. Returns
+/// `SHOAL_FISH_STATUS_OK`, `_ERR_HEADING` (not finite; the previous
+/// reading stays), `_ERR_NULL` or `_ERR_UNINIT`.
+///
+/// # Safety
+///
+/// `fish` as for `shoal_fish_tick`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn shoal_fish_set_heading(fish: *mut ShoalFish, yaw: f32) -> i32 {
+    // SAFETY: the caller's contract is `controller_mut`'s.
+    match unsafe { controller_mut(fish) } {
+        Ok(f) => status_of(f.set_heading(yaw)),
+        Err(e) => e as i32,
+    }
+}
+
+/// Switches the heading hold on, as a SET_HEADING from the host would: in
+/// swim mode the offset becomes X = sat(-gain wrap(target - heading)),
+/// clamped to +-`limit`, instead of the last gait's X. `target` (rad) any
+/// finite heading; `gain` in (0, 50]; `limit` in (0, 1] rad. The loop is
+/// stable for gain * kappa < 2 beta (docs/fish.md, "Heading hold"). A
+/// STOP ends the hold. Returns `SHOAL_FISH_STATUS_OK`, `_ERR_HEADING`
+/// (nothing changes), `_ERR_NULL` or `_ERR_UNINIT`.
+///
+/// # Safety
+///
+/// `fish` as for `shoal_fish_tick`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn shoal_fish_set_heading_hold(
+    fish: *mut ShoalFish,
+    target: f32,
+    gain: f32,
+    limit: f32,
+) -> i32 {
+    // SAFETY: the caller's contract is `controller_mut`'s.
+    match unsafe { controller_mut(fish) } {
+        Ok(f) => status_of(f.set_heading_hold(target, gain, limit)),
+        Err(e) => e as i32,
+    }
+}
+
+/// Switches the heading hold off (the last gait's X is in force again).
+/// Returns `SHOAL_FISH_STATUS_OK`, `_ERR_NULL` or `_ERR_UNINIT`.
+///
+/// # Safety
+///
+/// `fish` as for `shoal_fish_tick`.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn shoal_fish_clear_heading_hold(fish: *mut ShoalFish) -> i32 {
+    // SAFETY: the caller's contract is `controller_mut`'s.
+    match unsafe { controller_mut(fish) } {
+        Ok(f) => {
+            f.clear_heading_hold();
+            ShoalFishStatus::Ok as i32
+        }
         Err(e) => e as i32,
     }
 }

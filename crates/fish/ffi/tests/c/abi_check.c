@@ -207,6 +207,31 @@ int main(void) {
     t = shoal_fish_tick(&fish, 300u * 20000u, NULL, 0, tx, SHOAL_FISH_MAX_WIRE);
     CHECK(t.tx_len > 0 && t.tx_len <= SHOAL_FISH_MAX_WIRE);
 
+    /* Heading hold: refused values, then a hold that steers from the
+     * heading reading (target 1 rad to the left of the reading: X < 0),
+     * saturated at the limit; off again gives the gait's X back. */
+    CHECK(shoal_fish_set_heading(NULL, 0.0f) == SHOAL_FISH_STATUS_ERR_NULL);
+    CHECK(shoal_fish_set_heading(&fish, NAN) == SHOAL_FISH_STATUS_ERR_HEADING);
+    CHECK(shoal_fish_set_heading_hold(&fish, 0.0f, 0.0f, 0.5f) == SHOAL_FISH_STATUS_ERR_HEADING);
+    CHECK(shoal_fish_set_heading_hold(&fish, 0.0f, 51.0f, 0.5f) == SHOAL_FISH_STATUS_ERR_HEADING);
+    CHECK(shoal_fish_set_heading_hold(&fish, 0.0f, 1.0f, 1.5f) == SHOAL_FISH_STATUS_ERR_HEADING);
+    CHECK(shoal_fish_set_heading_hold(&fish, NAN, 1.0f, 0.5f) == SHOAL_FISH_STATUS_ERR_HEADING);
+    shoal_fish_status(&fish, &s);
+    CHECK(s.heading_hold == 0);
+    CHECK(shoal_fish_set_heading(&fish, 7.0f) == SHOAL_FISH_STATUS_OK); /* 7 - 2 pi */
+    CHECK(shoal_fish_set_heading_hold(&fish, 7.0f + 1.0f, 2.0f, 0.5f) == SHOAL_FISH_STATUS_OK);
+    t = shoal_fish_tick(&fish, 301u * 20000u, NULL, 0, tx, sizeof tx);
+    CHECK(t.status == SHOAL_FISH_STATUS_OK);
+    shoal_fish_status(&fish, &s);
+    CHECK(s.heading_hold == 1 && fabsf(s.heading - (7.0f - 6.2831853f)) < 1e-5f);
+    CHECK(fabsf(s.heading_error - 1.0f) < 1e-5f && fabsf(s.steer_x + 0.5f) < 1e-6f);
+    CHECK(fabsf(s.cmd_x - 0.2f) < 1e-6f);
+    CHECK(shoal_fish_clear_heading_hold(&fish) == SHOAL_FISH_STATUS_OK);
+    CHECK(shoal_fish_clear_heading_hold(NULL) == SHOAL_FISH_STATUS_ERR_NULL);
+    t = shoal_fish_tick(&fish, 302u * 20000u, NULL, 0, tx, sizeof tx);
+    shoal_fish_status(&fish, &s);
+    CHECK(s.heading_hold == 0 && s.steer_x == 0.0f && s.heading_error == 0.0f);
+
     /* A copy of the storage is an independent fish. */
     static ShoalFish copy;
     memcpy(&copy, &fish, sizeof fish);
