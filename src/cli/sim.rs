@@ -670,6 +670,32 @@ fn print_summary(out: &RunOutput, json: bool) -> CliResult {
             println!("  {:<18} {}", "robots done", sh.robots_done);
         }
     }
+    if let Some(h) = &s.heading {
+        println!(
+            "  heading hold       target {:.1} deg, gain {} (Routh-Hurwitz critical gain {:.2}: beta {:.2}/s, kappa {:.3}/s), limit {} rad",
+            h.target_deg, h.gain, h.critical_gain, h.beta, h.kappa, h.limit
+        );
+        show("initial error", Some(h.initial_error_deg), "deg");
+        match h.settle_time_s {
+            Some(t) => show("settle time", Some(t), "s (beat-averaged |error| < 5 deg)"),
+            None => println!("  {:<18} never below 5 deg", "settle time"),
+        }
+        show(
+            "final error",
+            Some(h.final_error_deg),
+            "deg (beat-averaged, last quarter)",
+        );
+        show(
+            "max |error|",
+            Some(h.final_max_abs_error_deg),
+            "deg (beat-averaged, last quarter)",
+        );
+        show(
+            "head swing",
+            Some(h.final_raw_swing_deg),
+            "deg peak to peak within beats (last quarter)",
+        );
+    }
     if let Some(f) = &s.formation {
         println!(
             "  diamond {:?}: {} fish, {} neighbour pairs",

@@ -30,7 +30,7 @@ use serde::Serialize;
 use shoal_link::radio::{RadioConfig, RadioStats, SimRadio};
 use shoal_link::session::{Event, Session, SessionConfig};
 use shoal_link::{
-    Ack, AckResult, BROADCAST, Decoder, MAX_WIRE, Message, Mode, Packet, Phase, SetGait,
+    Ack, AckResult, BROADCAST, Decoder, MAX_WIRE, Message, Mode, Packet, Phase, SetGait, SetHeading,
 };
 
 use crate::board::{Controller, HOST_ID, SimTable, command_in_force};
@@ -325,6 +325,43 @@ impl Fleet {
         Ok(true)
     }
 
+    /// The host sends fish `i` a SET_HEADING at `now_us`: the on-board
+    /// heading hold of heading `target` (rad) with gain `gain` and offset
+    /// saturation `limit` (rad), or the hold off (`None`). Values the
+    /// protocol cannot carry are an error; the fish's own checks answer
+    /// with its ACK (counted in the link summary).
+    pub fn heading(
+        &mut self,
+        i: usize,
+        hold: Option<(f64, f64, f64)>,
+        now_us: u64,
+    ) -> Result<(), SimError> {
+        if i >= self.boards.len() {
+            return Err(SimError::param("fish", format!("no fish {i}")));
+        }
+        let m = match hold {
+            Some((target, gain, limit)) => SetHeading::new(target, gain, limit).map_err(|e| {
+                SimError::param("heading", format!("target {target} rad, gain {gain}: {e}"))
+            })?,
+            None => SetHeading::off(),
+        };
+        self.summary.commands_sent += 1;
+        self.host
+            .send((i + 1) as u8, Message::SetHeading(m), now_us / 1000);
+        Ok(())
+    }
+
+    /// Fish `i`'s heading sensor reads `yaw` (rad; the simulated head's
+    /// yaw): the on-board program's input before its next tick. A
+    /// non-finite value is refused by the controller (error).
+    pub fn sense_heading(&mut self, i: usize, yaw: f64) -> Result<(), SimError> {
+        let b = self
+            .boards
+            .get_mut(i)
+            .ok_or_else(|| SimError::param("fish", format!("no fish {i}")))?;
+        Ok(b.ctl.set_heading(yaw)?)
+    }
+
     /// The host commands every fish at once with one broadcast frame (not
     /// acknowledged).
     pub fn broadcast(&mut self, nu: f64, x: f64, now_us: u64) -> Result<(), SimError> {
@@ -379,9 +416,14 @@ impl Fleet {
         }
         while let Some(p) = self.host.pop_outgoing() {
             if p.message.is_command() && p.header.dst != BROADCAST {
-                // A newer command to the same fish replaces a queued one.
-                self.queue
-                    .retain(|q| !(q.message.is_command() && q.header.dst == p.header.dst));
+                // A newer command to the same fish replaces a queued one of
+                // its kind (a gait: SET_GAIT or STOP; a SET_HEADING).
+                let heading = |m: &Message| matches!(m, Message::SetHeading(_));
+                self.queue.retain(|q| {
+                    !(q.message.is_command()
+                        && q.header.dst == p.header.dst
+                        && heading(&q.message) == heading(&p.message))
+                });
             }
             self.queue.push_back(p);
         }

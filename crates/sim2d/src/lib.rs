@@ -29,6 +29,7 @@ pub mod formation_config;
 pub mod formation_energy;
 pub mod formation_run;
 pub mod gait;
+pub mod heading;
 pub mod host;
 pub mod hydro;
 pub mod log;

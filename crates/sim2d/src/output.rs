@@ -137,6 +137,9 @@ pub struct Summary {
     /// `sync_time`, `radio`, ...).
     #[serde(flatten, skip_serializing_if = "Option::is_none")]
     pub formation: Option<FormationSummary>,
+    /// The on-board heading hold's result (`[heading]` runs).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading: Option<crate::heading::HeadingSummary>,
     /// The mixed shoal's results (fish agents and robots, `kind = "shoal"`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shoal: Option<crate::agents::tank::ShoalSummary>,

@@ -256,6 +256,9 @@ pub struct Scenario {
     /// defaults when absent).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub formation_energy: Option<FormationEnergyScenario>,
+    /// The on-board heading hold (`kind = "swim"` only; absent: off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading: Option<crate::heading::HeadingParams>,
     /// Output paths.
     #[serde(default)]
     pub output: OutputConfig,
@@ -305,6 +308,7 @@ impl Scenario {
             phase_matching: None,
             shoal: None,
             formation_energy: None,
+            heading: None,
             output: OutputConfig::default(),
         }
     }
@@ -486,6 +490,16 @@ impl Scenario {
                 "phase_matching",
                 "[phase_matching] is only for kind = \"phase_matching\"",
             ));
+        }
+        if let Some(h) = &self.heading {
+            if self.kind != Kind::Swim {
+                return Err(SimError::param(
+                    "heading",
+                    "[heading] is only for kind = \"swim\"",
+                ));
+            }
+            let nu = self.command.last().map(|c| c.freq).unwrap_or(0.0);
+            h.validate(nu, self.duration)?;
         }
         if self.formation_energy.is_some() && self.kind != Kind::FormationEnergy {
             return Err(SimError::param(

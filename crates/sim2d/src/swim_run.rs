@@ -65,6 +65,12 @@ pub(crate) fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunO
     let mut heads: Vec<(f64, f64)> = Vec::new();
     let mut cam_speed = (0.0, 0u64);
     let mut interrupted = false;
+    // The heading hold: sent once at its time; the board reads the head's
+    // yaw every tick from the start (off, the reading changes nothing).
+    let mut hold = s
+        .heading
+        .as_ref()
+        .map(|h| (h, false, crate::heading::HeadingTrace::new(every), 0.0f64));
     out.frames.push(frame(&world, &fleet));
     out.sample_energy(&world);
     for k in 1..=total {
@@ -81,6 +87,31 @@ pub(crate) fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunO
             });
             next_cmd += 1;
         }
+        if let Some((h, sent, _, e0)) = hold.as_mut()
+            && !*sent
+            && h.t <= world.time() + 1e-9
+        {
+            fleet.heading(0, Some((h.target_rad(), h.gain, h.limit)), now_us)?;
+            *sent = true;
+            let yaw = world.fish_pose(0).map(|p| p.0.heading).unwrap_or(0.0);
+            *e0 = crate::heading::wrap_pi(h.target_rad() - yaw);
+            out.events.push(Event {
+                t: world.time(),
+                kind: "command".into(),
+                fish: Some(0),
+                text: format!(
+                    "SET_HEADING target = {:.1} deg, gain = {}, limit = {} rad",
+                    h.target_rad().to_degrees(),
+                    h.gain,
+                    h.limit
+                ),
+            });
+        }
+        if hold.is_some() {
+            // The board's heading sensor: the head's yaw.
+            let yaw = world.fish_pose(0).map(|p| p.0.heading).unwrap_or(0.0);
+            fleet.sense_heading(0, yaw)?;
+        }
         // The fish's board: radio in, CPG step, servo targets out.
         fleet.step(now_us)?;
         fleet.apply(&mut world)?;
@@ -94,6 +125,10 @@ pub(crate) fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunO
                 }
                 out.camera.push(o);
             }
+        }
+        if let Some((h, true, trace, _)) = hold.as_mut() {
+            let yaw = world.fish_pose(0).map(|p| p.0.heading).unwrap_or(0.0);
+            trace.push(world.time(), crate::heading::wrap_pi(h.target_rad() - yaw));
         }
         if world.time() >= settle {
             let c = world.fish_com(0).unwrap_or([0.0; 2]);
@@ -168,6 +203,9 @@ pub(crate) fn run_single(s: &Scenario, monitor: &mut dyn Monitor) -> Result<RunO
         energy: out.energy.as_ref().map(|e| e.summary(&world)),
         ..Summary::default()
     };
+    if let Some((h, _, trace, e0)) = &hold {
+        out.summary.heading = Some(trace.summary(h, last.freq, *e0, h.t, world.time())?);
+    }
     if s.kind == Kind::Turn {
         // A circle needs the fish to have turned at least about a quarter.
         let r = if (turn.abs()) > 1.0 {
