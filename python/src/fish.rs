@@ -167,6 +167,25 @@ impl FishController {
         self.core.set_battery(volts).map_err(err)
     }
 
+    /// The heading sensor's reading (rad, counter-clockwise; any finite
+    /// value): the input of the on-board heading hold, used by the next
+    /// ticks.
+    fn set_heading(&mut self, yaw: f64) -> PyResult<()> {
+        self.core.set_heading(yaw).map_err(err)
+    }
+
+    /// Switches the heading hold on, as SET_HEADING would: target heading
+    /// (rad), gain k in (0, 50], offset saturation limit in (0, 1] rad.
+    #[pyo3(signature = (target, gain, limit = 1.0))]
+    fn set_heading_hold(&mut self, target: f64, gain: f64, limit: f64) -> PyResult<()> {
+        self.core.set_heading_hold(target, gain, limit).map_err(err)
+    }
+
+    /// Switches the heading hold off (the last gait's X again).
+    fn clear_heading_hold(&mut self) {
+        self.core.clear_heading_hold();
+    }
+
     /// Back to the state after construction under a new session epoch.
     fn reset(&mut self, epoch: u8) {
         self.core.reset(epoch);
@@ -189,6 +208,11 @@ impl FishController {
         d.set_item("coupling", s.coupling)?;
         d.set_item("neighbours_heard", s.neighbours_heard)?;
         d.set_item("overruns", s.overruns)?;
+        d.set_item("heading_hold", s.heading_hold)?;
+        d.set_item("heading", s.heading)?;
+        d.set_item("heading_target", s.heading_target)?;
+        d.set_item("heading_error", s.heading_error)?;
+        d.set_item("steer_x", s.steer_x)?;
         let l = s.link;
         let link = PyDict::new(py);
         for (k, v) in [

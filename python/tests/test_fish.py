@@ -151,3 +151,33 @@ def test_lagged_coupling_locks_two_fish_at_the_lag() -> None:
         a.set_lagged_coupling(1.5, [2], [0.1, 0.2])
     with pytest.raises(ParameterError):
         a.set_lagged_coupling(1.5, [2], [float("nan")])
+
+
+def test_heading_hold_steers_from_the_heading_input_and_set_heading_frames() -> None:
+    fish = FishController(1)
+    assert fish.status()["heading_hold"] is False
+    assert fish.command_gait(1.0, 0.2) == "accepted"
+    with pytest.raises(ParameterError):
+        fish.set_heading(float("nan"))
+    with pytest.raises(ParameterError):
+        fish.set_heading_hold(0.0, 0.0)
+    with pytest.raises(ParameterError):
+        fish.set_heading_hold(0.0, 1.0, limit=2.0)
+    # Heading -3 rad, target 3 rad: the short way is clockwise through pi,
+    # error 6 - 2 pi, so the offset is positive (turn right).
+    fish.set_heading(-3.0)
+    fish.set_heading_hold(3.0, 1.0)
+    fish.tick(PERIOD_US)
+    s = fish.status()
+    assert s["heading_hold"] is True
+    assert s["heading_error"] == pytest.approx(6.0 - 2.0 * np.pi, abs=1e-12)
+    assert s["steer_x"] == pytest.approx(2.0 * np.pi - 6.0, abs=1e-12)
+    assert s["cmd_x"] == pytest.approx(0.2)
+    fish.clear_heading_hold()
+    assert fish.status()["heading_hold"] is False
+    # The same hold from the host: a SET_HEADING frame, acknowledged.
+    wire = link.encode("set_heading", hold=True, target=3.0, gain=1.0, limit=1.0, src=0, dst=1, seq=5)
+    _, tx = fish.tick(2 * PERIOD_US, wire)
+    acks = [f for f in frames(tx) if f["message"]["type"] == "ack"]
+    assert acks and acks[0]["message"]["result"] == "accepted"
+    assert fish.status()["heading_hold"] is True

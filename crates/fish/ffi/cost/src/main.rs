@@ -7,7 +7,9 @@
 //! * COUPLING: `coupled` (eq. 4.9 to two neighbours, dead-reckoned phase
 //!   estimates), `uncoupled`, or `worst`: coupled, and every tick receives
 //!   both neighbours' PHASE and a host heartbeat and sends FEEDBACK and
-//!   PHASE (an upper bound of a tick without catch-up steps).
+//!   PHASE (an upper bound of a tick without catch-up steps); or
+//!   `heading`: uncoupled, with the heading hold on (issue 18) and a new
+//!   heading reading before every tick.
 //!
 //! Each tick is one 20 ms control period (one CPG step) of a fish swimming
 //! at 1.5 Hz, X = 0.2 rad, that hears what it would hear in a formation:
@@ -88,10 +90,12 @@ enum Load {
     Uncoupled,
     Coupled,
     Worst,
+    Heading,
 }
 
 fn run<T: FishFloat>(load: Load, ticks: u64) -> Result<(), String> {
-    let coupled = load != Load::Uncoupled;
+    let coupled = !matches!(load, Load::Uncoupled | Load::Heading);
+    let heading = load == Load::Heading;
     let every = if load == Load::Worst { PERIOD_US } else { 0 };
     let mut cfg = FishConfig::<T>::new(FISH);
     cfg.host = HOST;
@@ -108,6 +112,15 @@ fn run<T: FishFloat>(load: Load, ticks: u64) -> Result<(), String> {
     if fish.command_gait(nu, x) != shoal_link::AckResult::Accepted {
         return Err("gait 1.5 Hz, 0.2 rad refused".into());
     }
+    if heading {
+        let r = |v: f64| <T as shoal_fish::Real>::of(v);
+        fish.set_heading_hold(r(1.0), r(1.0), r(1.0))
+            .map_err(|e| e.to_string())?;
+    }
+    // Heading readings (rad) swinging around the target, precomputed.
+    let yaws: Vec<T> = (0..POOL)
+        .map(|i| <T as shoal_fish::Real>::of(1.0 + 0.3 * (i as f64 * 0.1).sin()))
+        .collect();
     if coupled {
         let gamma = <T as shoal_fish::Real>::of(1.0);
         fish.set_coupling(
@@ -154,6 +167,10 @@ fn run<T: FishFloat>(load: Load, ticks: u64) -> Result<(), String> {
             sent_hb += 1;
             next_hb += heartbeat;
         }
+        if heading {
+            // Readings are finite: never refused.
+            let _ = fish.set_heading(black_box(yaws[k as usize % POOL]));
+        }
         let out = fish.tick(black_box(now), black_box(&rx[..n]), &mut tx);
         black_box(out.angles);
         sent += out.tx_len;
@@ -182,7 +199,7 @@ fn run<T: FishFloat>(load: Load, ticks: u64) -> Result<(), String> {
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().collect();
     let usage = || {
-        eprintln!("usage: tick_cost f32|f64 uncoupled|coupled|worst TICKS");
+        eprintln!("usage: tick_cost f32|f64 uncoupled|coupled|worst|heading TICKS");
         ExitCode::from(2)
     };
     if args.len() != 4 {
@@ -192,6 +209,7 @@ fn main() -> ExitCode {
         "uncoupled" => Load::Uncoupled,
         "coupled" => Load::Coupled,
         "worst" => Load::Worst,
+        "heading" => Load::Heading,
         _ => return usage(),
     };
     let Ok(ticks) = args[3].parse::<u64>() else {
