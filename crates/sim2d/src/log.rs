@@ -72,6 +72,14 @@ pub struct FishState {
     pub direction: f64,
     /// Centre of mass, m.
     pub com: [f64; 2],
+    /// The on-board heading hold's heading error psi_ref - psi (rad, as
+    /// the fish computes it), only while a hold is set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading_error: Option<f64>,
+    /// The steering offset X the heading hold applied (rad), only while a
+    /// hold is set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub steer_x: Option<f64>,
 }
 
 /// `/fish_i/camera`: one overhead-camera observation (with its noise).
@@ -524,6 +532,8 @@ fn log_frame(
                     nu: fish.command.0,
                     direction: fish.command.1,
                     com: fish.com,
+                    heading_error: fish.heading.map(|h| h.0),
+                    steer_x: fish.heading.map(|h| h.1),
                 },
                 t,
             );

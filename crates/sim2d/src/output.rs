@@ -28,6 +28,17 @@ pub struct FishFrame {
     pub phases: [f64; 3],
     /// The (nu, X) command the fish has in force ((0, 0) when stopped).
     pub command: (f64, f64),
+    /// The on-board heading hold, if set: (heading error psi_ref - psi as
+    /// the fish computes it from its sensor, wrapped to [-pi, pi); the
+    /// steering offset X it applied in its last tick), rad.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub heading: Option<(f64, f64)>,
+}
+
+/// The heading hold's (error, steering offset) of a controller, if set.
+pub(crate) fn heading_of(c: &crate::board::Controller) -> Option<(f64, f64)> {
+    let s = c.status();
+    s.heading_hold.then_some((s.heading_error, s.steer_x))
 }
 
 /// One logged frame.
@@ -270,6 +281,7 @@ pub(crate) fn frame(world: &World, fleet: &Fleet) -> Frame {
                 targets: f.targets(),
                 phases: fleet.phases(i),
                 command: fleet.command_in_force(i),
+                heading: fleet.controller(i).and_then(heading_of),
             })
         })
         .collect();

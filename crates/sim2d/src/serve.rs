@@ -1304,6 +1304,7 @@ impl Server {
                     targets: f.targets(),
                     phases: shoal_cpg::Cpg::phases(ctl.cpg()),
                     command: command_in_force(ctl),
+                    heading: crate::output::heading_of(ctl),
                 })
             })
             .collect();

@@ -29,7 +29,7 @@ fn hold(gain: f64) -> HeadingSummary {
 #[test]
 fn shipped_scenario_turns_to_and_holds_the_heading() {
     let out = run(&shipped(), &mut Quiet).unwrap();
-    let h = out.summary.heading.unwrap();
+    let h = out.summary.heading.clone().unwrap();
     // Gain 1, target 90 degrees: the fish starts ~97 degrees off and its
     // beat-averaged heading is within 1 degree of the target after 10 s
     // (measured: settles below 5 degrees at 6 s, final mean 0.06 degrees).
@@ -41,6 +41,16 @@ fn shipped_scenario_turns_to_and_holds_the_heading() {
     // It still swims (the hold steers, it does not stop the fish).
     assert!(out.summary.speed_cm_s.unwrap() > 10.0);
     assert_eq!(out.summary.link.unwrap().commands_accepted, 2);
+    // The frames (and so the MCAP log's /fish_0/state) carry the on-board
+    // error and steering offset once the hold is set, not before.
+    assert!(out.frames[0].fish[0].heading.is_none());
+    let (e, x) = out.frames.last().unwrap().fish[0].heading.unwrap();
+    assert!(e.abs() < 0.5 && x.abs() <= 1.0, "{e} {x}");
+    let mut buf = std::io::Cursor::new(Vec::new());
+    buf = shoal_sim2d::log::write_mcap(&out, buf).unwrap();
+    let bytes = buf.into_inner();
+    let needle = b"\"heading_error\"";
+    assert!(bytes.windows(needle.len()).any(|w| w == needle));
 }
 
 #[test]
