@@ -225,23 +225,161 @@ fn cos_fast_lane_f32(x: f32) -> f32 {
     f32::from_bits(bits)
 }
 
+/// The Cody-Waite path of [`sincos_f32`] on four lanes at once, written
+/// with explicit SSE2 vectors (`pulp`'s safe `V1` token, the x86-64
+/// baseline), so that the lanes stay one vector at any optimization level
+/// and however many of them hold data: each lane computes the operations
+/// of [`cos_fast_lane_f32`] in the same order (IEEE multiplies, adds and
+/// bit operations, no FMA), so the same bits.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+pub mod x4 {
+    use super::*;
+    use pulp::{f32x4, m32x4, u32x4, x86::V1};
+
+    /// The SSE2 token, when the CPU has SSE2 (always on x86-64; `None`
+    /// on an x86 without it, where the callers use the scalar code).
+    #[inline(always)]
+    pub fn token() -> Option<V1> {
+        V1::try_new()
+    }
+
+    /// `[x; 4]`.
+    #[inline(always)]
+    fn splat(simd: V1, x: f32) -> f32x4 {
+        simd.splat_f32x4(x)
+    }
+
+    /// `-x` in every lane (a flip of the sign bit, as the scalar `-`).
+    #[inline(always)]
+    fn neg(simd: V1, x: f32x4) -> f32x4 {
+        simd.xor_f32x4(x, pulp::cast(simd.splat_u32x4(0x8000_0000)))
+    }
+
+    /// [`two_sum_f32`] lane by lane.
+    #[inline(always)]
+    fn two_sum(simd: V1, a: f32x4, b: f32x4) -> (f32x4, f32x4) {
+        let s = simd.add_f32x4(a, b);
+        let bv = simd.sub_f32x4(s, a);
+        let e = simd.add_f32x4(
+            simd.sub_f32x4(a, simd.sub_f32x4(s, bv)),
+            simd.sub_f32x4(b, bv),
+        );
+        (s, e)
+    }
+
+    /// cos x in each lane by the operations of [`cos_fast_lane_f32`]
+    /// (valid where [`sincos_f32`] takes its Cody-Waite path), and the mask
+    /// of the lanes where it does (2^-12 <= |x| <= [`FAST_LIMIT_F32`],
+    /// false for NaN).
+    #[inline(always)]
+    pub fn cos_fast(simd: V1, x: f32x4) -> (f32x4, m32x4) {
+        let (add, sub, mul) = (
+            |a, b| simd.add_f32x4(a, b),
+            |a, b| simd.sub_f32x4(a, b),
+            |a, b| simd.mul_f32x4(a, b),
+        );
+        let t = add(mul(x, splat(simd, F32_FRAC_2_PI)), splat(simd, F32_MAGIC));
+        let q: u32x4 = pulp::cast(t);
+        let k = sub(t, splat(simd, F32_MAGIC));
+        let r2 = sub(
+            sub(x, mul(k, splat(simd, F32_PIO2_1))),
+            mul(k, splat(simd, F32_PIO2_2)),
+        );
+        let (a, e1) = two_sum(simd, r2, neg(simd, mul(k, splat(simd, F32_PIO2_3))));
+        let (b, e2) = two_sum(simd, a, neg(simd, mul(k, splat(simd, F32_PIO2_4))));
+        let (r, lo) = two_sum(simd, b, sub(add(e1, e2), mul(k, splat(simd, F32_PIO2_5))));
+        // sincos_kernel_f32(r, lo).
+        let one = splat(simd, 1.0);
+        let z = mul(r, r);
+        let hz = mul(splat(simd, 0.5), z);
+        let ps = add(
+            splat(simd, F32_S1),
+            mul(z, add(splat(simd, F32_S2), mul(z, splat(simd, F32_S3)))),
+        );
+        let s = add(r, add(mul(mul(r, z), ps), mul(lo, sub(one, hz))));
+        let pc = add(
+            splat(simd, F32_C1),
+            mul(z, add(splat(simd, F32_C2), mul(z, splat(simd, F32_C3)))),
+        );
+        let w = sub(one, hz);
+        let c = add(
+            w,
+            add(sub(sub(one, w), hz), sub(mul(mul(z, z), pc), mul(r, lo))),
+        );
+        // Quadrant q: cos = c, -s, -c, s (bit selects, as the scalar lane).
+        let swap =
+            simd.wrapping_sub_u32x4(simd.splat_u32x4(0), simd.and_u32x4(q, simd.splat_u32x4(1)));
+        let sel = simd.or_u32x4(
+            simd.andnot_u32x4(swap, pulp::cast(c)),
+            simd.and_u32x4(pulp::cast(s), swap),
+        );
+        let sign = simd.shl_const_u32x4::<30>(simd.and_u32x4(
+            simd.wrapping_add_u32x4(q, simd.splat_u32x4(1)),
+            simd.splat_u32x4(2),
+        ));
+        let cos: f32x4 = pulp::cast(simd.xor_u32x4(sel, sign));
+        let ax = simd.abs_f32x4(x);
+        let fast = simd.and_m32x4(
+            simd.cmp_ge_f32x4(ax, splat(simd, F32_SMALL)),
+            simd.cmp_le_f32x4(ax, splat(simd, FAST_LIMIT_F32)),
+        );
+        (cos, fast)
+    }
+
+    /// cos of the first `N <= 4` elements of `x` in one vector (the other
+    /// lanes hold 1.0), and whether any of them is off the Cody-Waite path.
+    #[inline(always)]
+    pub(super) fn cos_padded<const N: usize>(simd: V1, x: &[f32; N]) -> ([f32; N], bool) {
+        let mut lane = [1.0f32; 4];
+        lane[..N].copy_from_slice(x);
+        let (c, fast) = cos_fast(simd, pulp::cast(lane));
+        let c: [f32; 4] = pulp::cast(c);
+        let fast: [u32; 4] = pulp::cast(fast);
+        let mut out = [0.0f32; N];
+        out.copy_from_slice(&c[..N]);
+        (out, fast[..N].contains(&0))
+    }
+}
+
+/// [`x4::cos_padded`] where SSE2 is there (N < 4): the cosines of the
+/// Cody-Waite path and whether an element is off it.
+#[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+#[inline(always)]
+fn cos_small_simd<const N: usize>(x: &[f32; N]) -> Option<([f32; N], bool)> {
+    x4::token().map(|simd| x4::cos_padded(simd, x))
+}
+
+/// No vector unit assumed: the caller goes element by element.
+#[cfg(not(any(target_arch = "x86", target_arch = "x86_64")))]
+#[inline(always)]
+fn cos_small_simd<const N: usize>(_x: &[f32; N]) -> Option<([f32; N], bool)> {
+    None
+}
+
 /// cos x_i of every element, bit-identical to `sincos_f32(x_i).1`: the
 /// Cody-Waite path without branches, in blocks of 4 lanes for N >= 4 (a
-/// shape the compiler vectorizes) and element by element below (no
-/// wasted lane where there is no vector to fill, e.g. the fish's 3
-/// joints built for size), then [`sincos_f32`] itself for the rare
-/// elements outside that path (|x| < 2^-12, |x| > [`FAST_LIMIT_F32`], NaN,
-/// infinities). `f32` arithmetic only. Used by shoal-cpg for the outputs
+/// shape the compiler vectorizes); below 4 elements one explicit SSE2
+/// vector on x86 ([`x4`], padded with 1.0: at any optimization level) and
+/// element by element elsewhere (no wasted lane where there is no vector
+/// unit, e.g. the fish's 3 joints on a microcontroller); then
+/// [`sincos_f32`] itself for the rare elements outside that path
+/// (|x| < 2^-12, |x| > [`FAST_LIMIT_F32`], NaN, infinities). `f32`
+/// arithmetic only. Used by shoal-cpg for the outputs
 /// theta_i = x_i + r_i cos phi_i (eq. 3.4) of an f32 CPG.
 #[inline(always)]
 pub fn cos_block_f32<const N: usize>(x: &[f32; N]) -> [f32; N] {
     let mut out = [0.0f32; N];
     let mut slow = 0u32;
     if N < 4 {
-        // Fewer than one vector: element by element (no padded lane).
-        for (o, &v) in out.iter_mut().zip(x) {
-            *o = cos_fast_lane_f32(v);
-            slow |= u32::from(!fast_path_f32(v));
+        if let Some((c, s)) = cos_small_simd(x) {
+            out = c;
+            slow = u32::from(s);
+        } else {
+            // Fewer than one vector: element by element (no padded lane).
+            for (o, &v) in out.iter_mut().zip(x) {
+                *o = cos_fast_lane_f32(v);
+                slow |= u32::from(!fast_path_f32(v));
+            }
         }
     } else {
         // Blocks of 4 lanes (one SSE/NEON vector), the last one padded
@@ -273,6 +411,94 @@ pub fn cos_block_f32<const N: usize>(x: &[f32; N]) -> [f32; N] {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Arguments for the bitwise block tests: a stride through every bit
+    /// pattern (all exponents, both signs, NaNs), the neighbourhoods of the
+    /// multiples of pi/4 (quadrant changes), both path switches (2^-12,
+    /// 6400) and the special values.
+    fn block_arguments() -> std::vec::Vec<f32> {
+        let mut xs = std::vec::Vec::new();
+        let mut b: u32 = 0;
+        while let Some(next) = b.checked_add(4099) {
+            xs.push(f32::from_bits(b));
+            b = next;
+        }
+        for k in 0..8300 {
+            let c = k as f32 * core::f32::consts::FRAC_PI_4;
+            for d in 0..4u32 {
+                xs.push(f32::from_bits(c.to_bits() + d));
+                xs.push(-f32::from_bits(c.to_bits().saturating_sub(d)));
+            }
+        }
+        for t in [F32_SMALL, FAST_LIMIT_F32] {
+            for d in 0..64u32 {
+                xs.push(f32::from_bits(t.to_bits() - 32 + d));
+                xs.push(-f32::from_bits(t.to_bits() - 32 + d));
+            }
+        }
+        xs.extend([
+            0.0,
+            -0.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MAX,
+            f32::MIN,
+        ]);
+        xs
+    }
+
+    /// `cos_block_f32` of every length 1 to 5 (the SSE2 vector below 4
+    /// elements on x86, the blocks from 4) gives the bits of
+    /// `sincos_f32(x).1` in every position, slow elements included.
+    #[test]
+    fn cos_block_f32_equals_sincos_f32_bitwise() {
+        fn check<const N: usize>(xs: &[f32]) {
+            for chunk in xs.chunks_exact(N) {
+                let a: [f32; N] = chunk.try_into().unwrap();
+                for (g, &v) in cos_block_f32(&a).iter().zip(&a) {
+                    assert_eq!(g.to_bits(), sincos_f32(v).1.to_bits(), "N = {N}, x = {v:e}");
+                }
+            }
+        }
+        let xs = block_arguments();
+        check::<1>(&xs);
+        check::<2>(&xs);
+        check::<3>(&xs);
+        check::<4>(&xs);
+        check::<5>(&xs);
+    }
+
+    /// The four lanes of `x4::cos_fast` are `cos_fast_lane_f32`'s bits on
+    /// the Cody-Waite path, and its mask is `fast_path_f32`.
+    #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
+    #[test]
+    fn x4_cos_fast_equals_scalar_lane_bitwise() {
+        let simd = x4::token().expect("SSE2 on x86-64");
+        for chunk in block_arguments().chunks_exact(4) {
+            let a: [f32; 4] = chunk.try_into().unwrap();
+            let (c, fast) = x4::cos_fast(simd, pulp::cast(a));
+            let c: [f32; 4] = pulp::cast(c);
+            let fast: [u32; 4] = pulp::cast(fast);
+            for i in 0..4 {
+                assert_eq!(fast[i] != 0, fast_path_f32(a[i]), "x = {:e}", a[i]);
+                if fast_path_f32(a[i]) {
+                    assert_eq!(
+                        c[i].to_bits(),
+                        cos_fast_lane_f32(a[i]).to_bits(),
+                        "x = {:e}",
+                        a[i]
+                    );
+                    assert_eq!(
+                        c[i].to_bits(),
+                        sincos_f32(a[i]).1.to_bits(),
+                        "x = {:e}",
+                        a[i]
+                    );
+                }
+            }
+        }
+    }
 
     /// The f32 ulp of a true value `y` (f64): 2^(e - 23), e = floor(log2 |y|),
     /// at least 2^-149.
