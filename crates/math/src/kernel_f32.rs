@@ -326,12 +326,15 @@ pub mod x4 {
         (cos, fast)
     }
 
-    /// cos of the first `N <= 4` elements of `x` in one vector (the other
-    /// lanes hold 1.0), and whether any of them is off the Cody-Waite path.
+    /// cos of the first `N <= 4` elements of `x` in one vector, and
+    /// whether any of them is off the Cody-Waite path. The spare lanes
+    /// repeat the last element (computed and dropped), so the vector is
+    /// built from exactly the N loads: with 1.0 there LLVM widened them
+    /// into one 16-byte load and a blend (8 instructions more per f32 CPG
+    /// step at N = 3 in `cpg_steps`, and about 1 ns slower).
     #[inline(always)]
     pub(super) fn cos_padded<const N: usize>(simd: V1, x: &[f32; N]) -> ([f32; N], bool) {
-        let mut lane = [1.0f32; 4];
-        lane[..N].copy_from_slice(x);
+        let lane: [f32; 4] = core::array::from_fn(|i| x[i.min(N - 1)]);
         let (c, fast) = cos_fast(simd, pulp::cast(lane));
         let c: [f32; 4] = pulp::cast(c);
         let fast: [u32; 4] = pulp::cast(fast);
@@ -359,7 +362,7 @@ fn cos_small_simd<const N: usize>(_x: &[f32; N]) -> Option<([f32; N], bool)> {
 /// cos x_i of every element, bit-identical to `sincos_f32(x_i).1`: the
 /// Cody-Waite path without branches, in blocks of 4 lanes for N >= 4 (a
 /// shape the compiler vectorizes); below 4 elements one explicit SSE2
-/// vector on x86 ([`x4`], padded with 1.0: at any optimization level) and
+/// vector on x86 ([`x4`], at any optimization level) and
 /// element by element elsewhere (no wasted lane where there is no vector
 /// unit, e.g. the fish's 3 joints on a microcontroller); then
 /// [`sincos_f32`] itself for the rare elements outside that path
