@@ -229,7 +229,8 @@ fn cos_fast_lane_f32(x: f32) -> f32 {
 /// with explicit SSE2 vectors (`pulp`'s safe `V1` token, the x86-64
 /// baseline), so that the lanes stay one vector at any optimization level
 /// and however many of them hold data: each lane computes the operations
-/// of [`cos_fast_lane_f32`] in the same order (IEEE multiplies, adds and
+/// of the scalar Cody-Waite lane (`cos_fast_lane_f32`, the one
+/// [`cos_block_f32`] uses) in the same order (IEEE multiplies, adds and
 /// bit operations, no FMA), so the same bits.
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 pub mod x4 {
@@ -267,7 +268,7 @@ pub mod x4 {
         (s, e)
     }
 
-    /// cos x in each lane by the operations of [`cos_fast_lane_f32`]
+    /// cos x in each lane by the operations of the scalar lane
     /// (valid where [`sincos_f32`] takes its Cody-Waite path), and the mask
     /// of the lanes where it does (2^-12 <= |x| <= [`FAST_LIMIT_F32`],
     /// false for NaN).
