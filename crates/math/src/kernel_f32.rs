@@ -345,11 +345,14 @@ pub mod x4 {
     }
 }
 
-/// [`x4::cos_padded`] where SSE2 is there (N < 4): the cosines of the
+/// [`x4::cos_padded`] where SSE2 is there (0 < N < 4): the cosines of the
 /// Cody-Waite path and whether an element is off it.
 #[cfg(any(target_arch = "x86", target_arch = "x86_64"))]
 #[inline(always)]
 fn cos_small_simd<const N: usize>(x: &[f32; N]) -> Option<([f32; N], bool)> {
+    if N == 0 || N >= 4 {
+        return None;
+    }
     x4::token().map(|simd| x4::cos_padded(simd, x))
 }
 
@@ -466,6 +469,7 @@ mod tests {
             }
         }
         let xs = block_arguments();
+        assert_eq!(cos_block_f32::<0>(&[]), [0.0f32; 0]);
         check::<1>(&xs);
         check::<2>(&xs);
         check::<3>(&xs);
