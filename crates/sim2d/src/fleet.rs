@@ -30,7 +30,7 @@ use serde::Serialize;
 use shoal_link::radio::{RadioConfig, RadioStats, SimRadio};
 use shoal_link::session::{Event, Session, SessionConfig};
 use shoal_link::{
-    Ack, AckResult, BROADCAST, Decoder, MAX_WIRE, Message, Mode, Packet, Phase, SetGait,
+    Ack, AckResult, BROADCAST, Decoder, MAX_WIRE, Message, Mode, Packet, Phase, SetCpg, SetGait,
 };
 
 use crate::board::{Controller, HOST_ID, SimTable, command_in_force};
@@ -160,6 +160,7 @@ struct Board {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Sent {
     Gait(SetGait),
+    Cpg(SetCpg),
     Stop,
 }
 
@@ -302,8 +303,29 @@ impl Fleet {
     fn to_message(s: Sent) -> Message {
         match s {
             Sent::Gait(g) => Message::SetGait(g),
+            Sent::Cpg(c) => Message::SetCpg(c),
             Sent::Stop => Message::Stop,
         }
+    }
+
+    /// The host sends fish `i` a SET_CPG `cpg` (the CPG's inputs nu, R_i,
+    /// biases, X_i of eqs. 3.5-3.8 directly) at `now_us`: sent (true)
+    /// unless it equals the last command sent to that fish (the protocol's
+    /// units: 1 mHz, 1e-4 rad).
+    pub fn command_cpg(&mut self, i: usize, cpg: SetCpg, now_us: u64) -> Result<bool, SimError> {
+        let msg = Sent::Cpg(cpg);
+        let last = self
+            .last
+            .get_mut(i)
+            .ok_or_else(|| SimError::param("fish", format!("no fish {i}")))?;
+        if *last == Some(msg) {
+            return Ok(false);
+        }
+        *last = Some(msg);
+        self.summary.commands_sent += 1;
+        self.host
+            .send((i + 1) as u8, Self::to_message(msg), now_us / 1000);
+        Ok(true)
     }
 
     /// The host asks fish `i` for (nu, X) (nu = 0: STOP) at `now_us`: sent

@@ -45,18 +45,19 @@ use serde::{Deserialize, Serialize};
 use shoal_cpg::TimeStep;
 use shoal_cpg::feedback::{ExtremumSeeker, SeekerSettings};
 use shoal_formation::Formation;
+use shoal_link::SetCpg;
 use shoal_math::wrap_pi;
 
-use crate::board::{MAX_NEIGHBOURS, SimTable, fish_config, radio_seed, whole_us};
-use crate::camera::stream;
+use crate::board::{MAX_NEIGHBOURS, Pilot, SimTable, fish_config, radio_seed, whole_us};
+use crate::camera::{Camera, CameraParams, stream};
 use crate::error::SimError;
 use crate::fleet::Fleet;
 use crate::formation_config::{Estimator, FormationScenario};
 use crate::output::{Flow, Monitor, RunOutput, Summary};
 use crate::params::{FishParams, WakeParams};
-use crate::phase_matching::{FREE_SWIM_DURATION, flume_speed};
+use crate::phase_matching::{FREE_SWIM_DURATION, FREE_SWIM_SETTLE, flume_speed};
 use crate::scenario::Scenario;
-use crate::world::{Pose2, World};
+use crate::world::{HOLD_OMEGA, Hold, Pose2, World};
 
 /// A group of fish whose cost of transport is measured.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -273,6 +274,136 @@ impl Controller {
     }
 }
 
+/// How the fish are held in the flume (`formation_energy.balance`).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Balance {
+    /// Every head clamped ([`World::hold_fish`]): the power at equal
+    /// kinematics, no thrust balance (the default; the results of the
+    /// clamped comparison, bit for bit).
+    #[default]
+    Held,
+    /// A thrust balance: from `release` every head is on a rail along the
+    /// swimming direction ([`Hold::Rail`]: free in x, held in y and
+    /// heading), and every fish keeps its station by an amplitude scale
+    /// from a host-side PI controller on its camera-measured x error,
+    /// commanded over the radio with SET_CPG (R_i of eqs. 3.5-3.8 = the
+    /// scale times the transition layer's amplitudes at `freq`).
+    Rail(RailSettings),
+}
+
+impl Balance {
+    /// Whether the fish are clamped.
+    pub fn is_held(&self) -> bool {
+        matches!(self, Balance::Held)
+    }
+}
+
+/// The station keeping of [`Balance::Rail`]: per fish, every
+/// `command_period` the host takes the mean x of the camera frames since
+/// the last command (the overhead camera of section 2.2: 40 ms frames,
+/// white position noise `camera_noise`), the error e = x_station - x
+/// (m, > 0: behind its station), and commands the amplitude scale
+/// `s = 1 + kp e + ki integral(e dt)`, limited to [scale_min, scale_max]
+/// (the integral is frozen while the scale is at a limit: no wind-up).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RailSettings {
+    /// Proportional gain, amplitude scale per m of station error, [0, 100].
+    pub kp: f64,
+    /// Integral gain, amplitude scale per m s, [0, 100]; kp + ki > 0.
+    pub ki: f64,
+    /// Time the heads go from clamped onto the rail and the station
+    /// keeping starts, s, in [0, settle).
+    pub release: f64,
+    /// Period of the SET_CPG commands, s: whole camera frames (40 ms), in
+    /// [0.04, 2].
+    pub command_period: f64,
+    /// Smallest amplitude scale, (0, 1].
+    pub scale_min: f64,
+    /// Largest amplitude scale, [1, 2].
+    pub scale_max: f64,
+    /// Standard deviation of the camera's position noise, m, [0, 0.05].
+    pub camera_noise: f64,
+}
+
+impl Default for RailSettings {
+    fn default() -> Self {
+        Self {
+            kp: 4.0,
+            ki: 1.0,
+            release: 2.0,
+            command_period: 0.4,
+            scale_min: 0.5,
+            scale_max: 2.0,
+            camera_noise: CameraParams::default().position_noise,
+        }
+    }
+}
+
+impl RailSettings {
+    /// Camera frames per command.
+    fn frames(&self) -> u64 {
+        (self.command_period / CameraParams::default().period).round() as u64
+    }
+
+    fn validate(&self, settle: f64, dt: f64) -> Result<(), SimError> {
+        let name = "formation_energy.balance.rail";
+        let err = |m: String| Err(SimError::param(name, m));
+        if !(self.kp.is_finite() && (0.0..=100.0).contains(&self.kp)) {
+            return err(format!("kp must be in [0, 100] /m, got {}", self.kp));
+        }
+        if !(self.ki.is_finite() && (0.0..=100.0).contains(&self.ki)) {
+            return err(format!("ki must be in [0, 100] /(m s), got {}", self.ki));
+        }
+        if self.kp + self.ki <= 0.0 {
+            return err("kp and ki are both 0: nothing keeps station".into());
+        }
+        if !(self.release.is_finite() && self.release >= 0.0 && self.release < settle) {
+            return err(format!(
+                "release must be in [0, settle = {settle}) s, got {}",
+                self.release
+            ));
+        }
+        let frame = CameraParams::default().period;
+        let k = self.command_period / frame;
+        if !(self.command_period.is_finite()
+            && (frame..=2.0).contains(&self.command_period)
+            && (k - k.round()).abs() < 1e-6)
+        {
+            return err(format!(
+                "command_period must be whole camera frames ({frame} s) in [{frame}, 2] s, got {}",
+                self.command_period
+            ));
+        }
+        if !(self.scale_min.is_finite() && self.scale_min > 0.0 && self.scale_min <= 1.0) {
+            return err(format!(
+                "scale_min must be in (0, 1], got {}",
+                self.scale_min
+            ));
+        }
+        if !(self.scale_max.is_finite() && (1.0..=2.0).contains(&self.scale_max)) {
+            return err(format!(
+                "scale_max must be in [1, 2], got {}",
+                self.scale_max
+            ));
+        }
+        if !(self.camera_noise.is_finite() && (0.0..=0.05).contains(&self.camera_noise)) {
+            return err(format!(
+                "camera_noise must be in [0, 0.05] m, got {}",
+                self.camera_noise
+            ));
+        }
+        if HOLD_OMEGA * dt > 0.5 {
+            return err(format!(
+                "a rail needs dt <= {} s (its explicit lateral damping), got {dt}",
+                0.5 / HOLD_OMEGA
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// `[formation_energy]`: the comparison's groups, controllers, geometry,
 /// coupling, radio and seeds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -318,6 +449,9 @@ pub struct FormationEnergyScenario {
     pub loss: f64,
     /// The receivers' phase estimate.
     pub estimator: Estimator,
+    /// Clamped fish (`"held"`, the default) or a thrust balance
+    /// (`{ rail = { ... } }`: free along x, station keeping by amplitude).
+    pub balance: Balance,
 }
 
 impl Default for FormationEnergyScenario {
@@ -347,6 +481,7 @@ impl Default for FormationEnergyScenario {
             bits: 16,
             loss: 0.0,
             estimator: Estimator::Sample,
+            balance: Balance::Held,
         }
     }
 }
@@ -501,6 +636,9 @@ impl FormationEnergyScenario {
         for c in &self.controllers {
             c.validate(self.coupling_start, self.settle, beat)?;
         }
+        if let Balance::Rail(r) = &self.balance {
+            r.validate(self.settle, dt)?;
+        }
         Ok(())
     }
 }
@@ -603,6 +741,11 @@ struct RunResult {
     lag: Vec<Option<f64>>,
     /// The seekers' final estimates, rad (followers of a seeking run).
     learned: Vec<Option<f64>>,
+    /// On a rail: per fish, the mean amplitude scale commanded, the mean
+    /// and the RMS of the true station error x - x_station (m) and the mean
+    /// axial wake velocity at mid-body (m/s, + along the heading) over the
+    /// camera frames of the measured interval.
+    station: Vec<Option<(f64, f64, f64, f64)>>,
 }
 
 /// Everything a run needs.
@@ -677,11 +820,37 @@ impl Setup<'_> {
             }
         }
         fleet.broadcast(fe.freq, 0.0, 0)?;
+        // The thrust balance: the transition layer's command at `freq` (the
+        // amplitudes the scale multiplies), the camera and the PI states.
+        let mut rail = match fe.balance {
+            Balance::Held => None,
+            Balance::Rail(r) => {
+                let layer = fleet
+                    .controller(0)
+                    .ok_or_else(|| SimError::param("fish", "no fish"))?
+                    .layer();
+                let base = layer.command(fe.freq, 0.0)?;
+                let cam = Camera::new(
+                    CameraParams {
+                        position_noise: r.camera_noise,
+                        ..CameraParams::default()
+                    },
+                    stream(self.seed, replicate as u64, 11),
+                )?;
+                Some((r, base, cam))
+            }
+        };
+        let release_step = rail
+            .as_ref()
+            .map_or(u64::MAX, |(r, ..)| (r.release / self.dt).round() as u64);
+        let mut keepers = vec![Keeper::default(); n];
+        let mut frames_since_release = 0u64;
         let estimator = rs.fish_estimator();
         let addr = |l: &[usize]| -> Vec<u8> { l.iter().map(|&j| (j + 1) as u8).collect() };
         let graph_addr: Vec<Vec<u8>> = layout.graph.iter().map(|l| addr(l)).collect();
         let wake_addr: Vec<Vec<u8>> = layout.wake.iter().map(|l| addr(l)).collect();
-        let d = fe.column_spacing * self.fish.body.total_length();
+        let body = self.fish.body.total_length();
+        let d = fe.column_spacing * body;
         let psi: Vec<f64> = match ctl.line() {
             Some((a, b, pattern)) => layout
                 .behind
@@ -763,6 +932,54 @@ impl Setup<'_> {
             fleet.apply(&mut w)?;
             w.step()?;
             let done = k + 1;
+            if let Some((r, base, cam)) = rail.as_mut() {
+                if done == release_step {
+                    for i in 0..n {
+                        w.hold_fish_as(i, Hold::Rail)?;
+                    }
+                }
+                if cam.due(&w) {
+                    let obs = cam.capture(&w);
+                    if done >= release_step {
+                        for o in &obs {
+                            keepers[o.fish].x_sum += o.x;
+                            keepers[o.fish].frames += 1;
+                        }
+                        frames_since_release += 1;
+                        if frames_since_release.is_multiple_of(r.frames()) {
+                            let now_us = done * u64::from(dt_us);
+                            for (i, kp) in keepers.iter_mut().enumerate() {
+                                let scale = kp.update(r, layout.poses[i].x);
+                                let a = base.amplitudes();
+                                let p = base.pattern();
+                                let cpg = SetCpg::new(
+                                    fe.freq,
+                                    [scale * a[0], scale * a[1], scale * a[2]],
+                                    [p[1], p[2]],
+                                    *base.offsets(),
+                                )?;
+                                fleet.command_cpg(i, cpg, now_us)?;
+                            }
+                        }
+                    }
+                    if done > self.settle_step {
+                        for (i, kp) in keepers.iter_mut().enumerate() {
+                            if let Some((pose, _)) = w.fish_pose(i) {
+                                let e = pose.x - layout.poses[i].x;
+                                // The wake's axial velocity at mid-body
+                                // (half a body length behind the head).
+                                let mid = [pose.x - 0.5 * body, pose.y];
+                                let uw = w.flow_at(i, mid)[0] + self.speed;
+                                kp.stats.0 += kp.scale;
+                                kp.stats.1 += e;
+                                kp.stats.2 += e * e;
+                                kp.stats.3 += uw;
+                                kp.stats.4 += 1;
+                            }
+                        }
+                    }
+                }
+            }
             if done == self.settle_step {
                 for (i, f) in w.fish().iter().enumerate() {
                     start_work[i] = (sum3(f.positive_work()), sum3(f.work()));
@@ -824,7 +1041,66 @@ impl Setup<'_> {
                 .iter()
                 .map(|s| s.as_ref().map(|s| wrap_pi(s.estimate())))
                 .collect(),
+            station: keepers
+                .iter()
+                .map(|k| {
+                    let (sc, e, e2, uw, m) = k.stats;
+                    (m > 0).then(|| {
+                        let m = m as f64;
+                        (sc / m, e / m, (e2 / m).sqrt(), uw / m)
+                    })
+                })
+                .collect(),
         })
+    }
+}
+
+/// One fish's station keeping on a rail ([`RailSettings`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Keeper {
+    /// Sum and count of the camera's x since the last command.
+    x_sum: f64,
+    frames: u64,
+    /// Integral of the error, m s.
+    integral: f64,
+    /// The scale in force (the last commanded).
+    scale: f64,
+    /// Over the measured interval: sums of the scale, the true error, its
+    /// square and the wake's axial velocity at mid-body, and the frames.
+    stats: (f64, f64, f64, f64, u64),
+}
+
+impl Default for Keeper {
+    fn default() -> Self {
+        Self {
+            x_sum: 0.0,
+            frames: 0,
+            integral: 0.0,
+            scale: 1.0,
+            stats: (0.0, 0.0, 0.0, 0.0, 0),
+        }
+    }
+}
+
+impl Keeper {
+    /// The PI step of a command: the error of the frames' mean x against
+    /// `station`, the integral (frozen at a limit) and the new scale.
+    fn update(&mut self, r: &RailSettings, station: f64) -> f64 {
+        if self.frames > 0 {
+            let e = station - self.x_sum / self.frames as f64;
+            let trial = self.integral + e * r.command_period;
+            let s = 1.0 + r.kp * e + r.ki * trial;
+            if (r.scale_min..=r.scale_max).contains(&s) {
+                self.integral = trial;
+                self.scale = s;
+            } else {
+                self.scale =
+                    (1.0 + r.kp * e + r.ki * self.integral).clamp(r.scale_min, r.scale_max);
+            }
+        }
+        self.x_sum = 0.0;
+        self.frames = 0;
+        self.scale
     }
 }
 
@@ -902,6 +1178,29 @@ pub struct FishCot {
     /// The extremum seekers' final lag estimates per replicate, rad (seeking
     /// runs' followers).
     pub learned_lag_rad: Option<Vec<f64>>,
+    /// On a rail: the station keeping over the measured interval (absent
+    /// for held fish).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub station: Option<Station>,
+}
+
+/// One fish's station keeping on a rail over the measured interval, over
+/// the replicates.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Station {
+    /// Mean amplitude scale commanded (1: the transition layer's R_i at
+    /// `freq`).
+    pub amplitude_scale: Estimate,
+    /// Per replicate.
+    pub amplitude_scale_per_seed: Vec<f64>,
+    /// Mean true station error x - x_station, m (> 0: ahead).
+    pub error_m: Estimate,
+    /// Largest RMS station error of a replicate, m.
+    pub rms_error_max_m: f64,
+    /// Mean axial velocity of the other fish's wake at the fish's mid-body
+    /// (half a body length behind the head), m/s, + along the heading (a
+    /// tailwind), - a headwind (the flume's current excluded).
+    pub wake_axial_m_s: Estimate,
 }
 
 /// One group under one controller.
@@ -940,6 +1239,9 @@ pub struct FormationEnergySummary {
     pub lateral_spacing_m: f64,
     /// Replicates per group and controller.
     pub seeds: usize,
+    /// How the fish were held (absent: clamped).
+    #[serde(skip_serializing_if = "Balance::is_held")]
+    pub balance: Balance,
     /// Length of the measured interval T, s.
     pub measured_s: f64,
     /// One entry per (group, controller), groups outermost.
@@ -966,22 +1268,47 @@ impl FormationEnergySummary {
             self.column_spacing_m,
             self.lateral_spacing_m
         );
+        let rail = !self.balance.is_held();
+        if rail {
+            s.push_str("fish on a rail (thrust balance): station kept by the amplitude scale; x err = true x - station, mean over the measured interval; rms max = largest RMS error of a seed; wake = the other fish's wake, axial velocity at mid-body (- a headwind)\n");
+        }
         s.push_str(&format!(
-            "  {:<8} {:<10} {:<14} {:>18} {:>10}\n",
+            "  {:<8} {:<10} {:<14} {:>18} {:>10}",
             "group", "controller", "fish", "CoT J/m", "lag rad"
         ));
+        if rail {
+            s.push_str(&format!(
+                " {:>18} {:>16} {:>11} {:>10}",
+                "amplitude scale", "x err mm", "rms max mm", "wake mm/s"
+            ));
+        }
+        s.push('\n');
         let pm = |e: &Estimate| format!("{:.4} +- {:.4}", e.mean, e.ci95);
         for r in &self.results {
             for f in &r.fish {
                 let lag = f.lag_rad.map_or("-".to_string(), |l| format!("{l:.3}"));
                 s.push_str(&format!(
-                    "  {:<8} {:<10} {:<14} {:>18} {:>10}\n",
+                    "  {:<8} {:<10} {:<14} {:>18} {:>10}",
                     r.group.name(),
                     r.controller,
                     format!("{} (col {})", f.fish, f.column),
                     pm(&f.cot_j_m),
                     lag
                 ));
+                if let Some(st) = &f.station {
+                    s.push_str(&format!(
+                        " {:>18} {:>16} {:>11.1} {:>10.1}",
+                        pm(&st.amplitude_scale),
+                        format!(
+                            "{:.1} +- {:.1}",
+                            st.error_m.mean * 1e3,
+                            st.error_m.ci95 * 1e3
+                        ),
+                        st.rms_error_max_m * 1e3,
+                        st.wake_axial_m_s.mean * 1e3
+                    ));
+                }
+                s.push('\n');
             }
             if let Some(fm) = &r.follower_mean_j_m {
                 s.push_str(&format!(
@@ -1004,6 +1331,57 @@ impl FormationEnergySummary {
     }
 }
 
+/// The self-propelled speed of a fish on a rail ([`Hold::Rail`]) in still
+/// water at `freq` with the transition layer's amplitudes (scale 1), m/s:
+/// its head's mean speed along x over the last [`FREE_SWIM_SETTLE`] s (whole
+/// tail beats) of [`FREE_SWIM_DURATION`] s. The flume speed of a rail run
+/// when `speed` is absent: the speed at which a fish holds station with
+/// scale 1, if the flume and still water agree (a test checks it).
+pub fn rail_speed(
+    params: &FishParams,
+    table: &SimTable,
+    freq: f64,
+    dt: f64,
+) -> Result<f64, SimError> {
+    let mut pilot = Pilot::new(table.clone(), dt)?;
+    pilot.command(freq, 0.0)?;
+    let mut w = World::new(dt)?;
+    w.add_fish(params.clone(), Pose2::default())?;
+    w.hold_fish_as(0, Hold::Rail)?;
+    let total = (FREE_SWIM_DURATION / dt).round() as u64;
+    let beat = ((1.0 / (freq * dt)).round() as u64).max(1);
+    let window = ((FREE_SWIM_SETTLE / dt).round() as u64 / beat).max(1) * beat;
+    let start = total.saturating_sub(window);
+    let mut x0 = 0.0;
+    for k in 1..=total {
+        w.set_targets(0, pilot.tick())?;
+        w.step()?;
+        if k == start
+            && let Some((p, _)) = w.fish_pose(0)
+        {
+            x0 = p.x;
+        }
+    }
+    let x1 = w.fish_pose(0).map_or(x0, |(p, _)| p.x);
+    Ok((x1 - x0) / (window as f64 * dt))
+}
+
+/// Fish `i`'s station keeping over the replicates `runs` (None: held).
+fn station(runs: &[RunResult], i: usize) -> Option<Station> {
+    let st: Vec<(f64, f64, f64, f64)> = runs.iter().filter_map(|r| r.station[i]).collect();
+    (!st.is_empty()).then(|| {
+        let scale: Vec<f64> = st.iter().map(|s| s.0).collect();
+        let err: Vec<f64> = st.iter().map(|s| s.1).collect();
+        Station {
+            amplitude_scale: Estimate::of(&scale),
+            amplitude_scale_per_seed: scale,
+            error_m: Estimate::of(&err),
+            rms_error_max_m: st.iter().map(|s| s.2).fold(0.0, f64::max),
+            wake_axial_m_s: Estimate::of(&st.iter().map(|s| s.3).collect::<Vec<_>>()),
+        }
+    })
+}
+
 /// Runs the comparison of scenario `s` (`kind = "formation_energy"`),
 /// reporting progress to `monitor` after every batch of runs (a stopped
 /// monitor ends it early: the summary then covers the groups completed,
@@ -1018,8 +1396,22 @@ pub fn run_formation_energy(
         SimError::param("wake", "kind = \"formation_energy\" needs a [wake] table")
     })?;
     let table = s.load_speed_table()?;
-    let (speed, measured_speed) =
-        flume_speed(s, &table, fe.speed, fe.freq, "formation_energy.speed")?;
+    let (speed, measured_speed) = match (&fe.balance, fe.speed) {
+        (Balance::Rail(_), None) => {
+            let u = rail_speed(&s.fish, &table, fe.freq, s.dt)?;
+            if !(u.is_finite() && u > 0.0) {
+                return Err(SimError::param(
+                    "formation_energy.speed",
+                    format!(
+                        "the rail's self-propelled speed at {} Hz is not positive",
+                        fe.freq
+                    ),
+                ));
+            }
+            (u, true)
+        }
+        _ => flume_speed(s, &table, fe.speed, fe.freq, "formation_energy.speed")?,
+    };
     let body = s.fish.body.total_length();
     let total = (s.duration / s.dt).round() as u64;
     let beat_steps = ((1.0 / (fe.freq * s.dt)).round() as u64).max(1);
@@ -1098,6 +1490,7 @@ pub fn run_formation_energy(
                         cot_per_seed: cot[i].clone(),
                         lag_rad: lag,
                         learned_lag_rad: (!learned.is_empty()).then_some(learned),
+                        station: station(runs, i),
                     }
                 })
                 .collect();
@@ -1142,6 +1535,7 @@ pub fn run_formation_energy(
             column_spacing_m: fe.column_spacing * body,
             lateral_spacing_m: fe.lateral_spacing,
             seeds: fe.seeds,
+            balance: fe.balance,
             measured_s,
             results: groups,
         }),

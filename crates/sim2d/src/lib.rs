@@ -55,4 +55,4 @@ pub use output::{FormationRecord, FormationSummary, RadioSummary};
 pub use params::{BodyParams, FishParams, HydroParams, ServoParams, WakeAdvection, WakeParams};
 pub use run::{Flow, Monitor, Quiet, RunOutput, Summary, run};
 pub use scenario::{Kind, Scenario};
-pub use world::{ObstacleParams, Pose2, TankParams, World};
+pub use world::{Hold, ObstacleParams, Pose2, TankParams, World};

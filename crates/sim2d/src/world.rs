@@ -194,8 +194,9 @@ pub struct Fish {
     /// folded in), for [`World::hold_fish`].
     head_inertia: (f64, f64),
     /// Where [`World::hold_fish`] holds the head: its joint-1 point and
-    /// heading, and the spring's (linear, angular) stiffness.
-    hold: Option<(V2, f64, f64, f64)>,
+    /// heading, the spring's (linear, angular) stiffness and how
+    /// ([`Hold`]) with, on a rail, the lateral damping coefficient.
+    hold: Option<HoldState>,
     started: bool,
 }
 
@@ -262,6 +263,33 @@ pub const JOINT_SIGN: f64 = 1.0;
 
 /// Natural frequency of the spring of [`World::hold_fish`], rad/s.
 pub const HOLD_OMEGA: f64 = 100.0;
+
+/// How [`World::hold_fish_as`] holds a fish's head.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Hold {
+    /// Clamped to a sting: the head's joint-1 point and heading held by a
+    /// critically damped spring (the phase-matching sweep, the held
+    /// formation-energy comparison).
+    #[default]
+    Clamped,
+    /// On a rail along its heading (the self-propelled swimmer's rig, a
+    /// thrust balance): the same spring holds the lateral position and the
+    /// heading, the head is free along the heading, so the fish drifts
+    /// back when its thrust is below its drag and forward when above.
+    Rail,
+}
+
+/// A held fish's spring (see [`World::hold_fish_as`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HoldState {
+    origin: V2,
+    heading: f64,
+    k_lin: f64,
+    k_ang: f64,
+    hold: Hold,
+    /// Lateral damping coefficient of a rail, N s/m (explicit).
+    c_lat: f64,
+}
 
 /// rapier solver iterations (substeps) per step. The joints are reduced
 /// coordinates (exact), so iterations only refine contacts; 1 instead of
@@ -402,6 +430,28 @@ impl World {
     /// not used: rapier 0.36 then reports the links' angular velocities at
     /// half their rate, which the strips would read.)
     pub fn hold_fish(&mut self, i: usize) -> Result<(), SimError> {
+        self.hold_fish_as(i, Hold::Clamped)
+    }
+
+    /// Holds fish `i`'s head where it is, as `hold` says: [`Hold::Clamped`]
+    /// is [`World::hold_fish`] (bit for bit); [`Hold::Rail`] applies the
+    /// spring only across the heading and to the heading, with the lateral
+    /// damping explicit (`2 m HOLD_OMEGA` on the joint-1 point's lateral
+    /// speed; the multibody's root damping is left on the angle only, so
+    /// the head moves freely along the heading). A rail needs
+    /// `HOLD_OMEGA dt <= 0.5` (the explicit damping's stability, with
+    /// margin): a larger step is an error.
+    pub fn hold_fish_as(&mut self, i: usize, hold: Hold) -> Result<(), SimError> {
+        if hold == Hold::Rail && HOLD_OMEGA * self.dt > 0.5 {
+            return Err(SimError::param(
+                "hold",
+                format!(
+                    "a rail needs dt <= {} s (explicit lateral damping), got {}",
+                    0.5 / HOLD_OMEGA,
+                    self.dt
+                ),
+            ));
+        }
         let f = self
             .fish
             .get_mut(i)
@@ -411,15 +461,26 @@ impl World {
         let rb = &self.bodies[f.bodies[0]];
         let origin = v2(rb.translation());
         let heading = rb.rotation().angle() as f64;
-        f.hold = Some((origin, heading, m * w * w, j * w * w));
+        f.hold = Some(HoldState {
+            origin,
+            heading,
+            k_lin: m * w * w,
+            k_ang: j * w * w,
+            hold,
+            c_lat: 2.0 * m * w,
+        });
         if let Some(link) = self.multibody_joints.rigid_body_link(f.bodies[0]).copied()
             && let Some(mb) = self.multibody_joints.get_multibody_mut(link.multibody)
             && mb.damping().len() >= 3
         {
             // The free root's generalized velocities: x, y, angle.
+            let lin = match hold {
+                Hold::Clamped => (2.0 * m * w) as Real,
+                Hold::Rail => 0.0,
+            };
             let d = mb.damping_mut();
-            d[0] = (2.0 * m * w) as Real;
-            d[1] = (2.0 * m * w) as Real;
+            d[0] = lin;
+            d[1] = lin;
             d[2] = (2.0 * j * w) as Real;
         }
         Ok(())
@@ -1028,14 +1089,23 @@ impl World {
                 rb.add_force_at_point(vr(force), p, true);
             }
             if k == 0
-                && let Some((c0, h0, k_lin, k_ang)) = f.hold
+                && let Some(hs) = f.hold
             {
                 // The sting of `hold_fish` (its damping is the multibody's).
                 let o = pose.translation;
-                let d = hydro::sub(v2(o), c0);
-                rb.add_force_at_point(vr(hydro::scale(d, -k_lin)), o, true);
+                let d = hydro::sub(v2(o), hs.origin);
+                let force = match hs.hold {
+                    Hold::Clamped => hydro::scale(d, -hs.k_lin),
+                    Hold::Rail => {
+                        // Across the rail only: spring and explicit damping.
+                        let nl = [-hs.heading.sin(), hs.heading.cos()];
+                        let vl = hydro::dot(v2(rb.velocity_at_point(o)), nl);
+                        hydro::scale(nl, -hs.k_lin * hydro::dot(d, nl) - hs.c_lat * vl)
+                    }
+                };
+                rb.add_force_at_point(vr(force), o, true);
                 rb.add_torque(
-                    (-k_ang * wrap(pose.rotation.angle() as f64 - h0)) as Real,
+                    (-hs.k_ang * wrap(pose.rotation.angle() as f64 - hs.heading)) as Real,
                     true,
                 );
             }
