@@ -263,3 +263,46 @@ fn the_shipped_rail_scenario_parses_and_bad_rail_values_are_one_line_errors() {
     ));
     w.hold_fish_as(i, Hold::Clamped).unwrap();
 }
+
+#[test]
+fn the_diamond_followers_beside_the_jets_need_less_amplitude_and_cost_less() {
+    // Column 1 of the diamond swims half a step to the side of the fish
+    // ahead, outside their jets, in a tailwind: there the prediction holds
+    // (measured in the full scenario: scale 0.94-0.97, 6-10 % less cost of
+    // transport than the solo fish under the model's lags).
+    let u = the_rail_speed();
+    let out = summary(&reduced(
+        vec![Group::Solo, Group::Diamond],
+        vec![model()],
+        3,
+        30.0,
+        u,
+    ));
+    let solo = &out.get(Group::Solo, "model").unwrap().fish[0];
+    let solo_scale = &solo.station.as_ref().unwrap().amplitude_scale_per_seed;
+    for f in out
+        .get(Group::Diamond, "model")
+        .unwrap()
+        .fish
+        .iter()
+        .filter(|f| f.column == 1)
+    {
+        let st = f.station.as_ref().unwrap();
+        assert!(st.error_m.mean.abs() < 0.015, "{f:?}");
+        assert!(st.rms_error_max_m < 0.025, "{f:?}");
+        let ds = diff(&st.amplitude_scale_per_seed, solo_scale);
+        assert!(
+            ds.upper() < -0.02,
+            "fish {}: scale difference {ds:?}",
+            f.fish
+        );
+        let dc = diff(&f.cot_per_seed, &solo.cot_per_seed);
+        // At least 3 % below the solo fish (measured 6-10 %).
+        assert!(
+            dc.upper() < -0.03 * solo.cot_j_m.mean,
+            "fish {}: CoT difference {dc:?}",
+            f.fish
+        );
+        assert!(st.wake_axial_m_s.mean > 0.0, "{f:?}");
+    }
+}
