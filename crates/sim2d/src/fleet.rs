@@ -17,7 +17,9 @@
 //! command). A command is sent only when it differs from the last one sent
 //! to that fish in the protocol's units (1 mHz, 1e-4 rad), and the run loops
 //! ask at most once per camera frame. [`Fleet::broadcast`] commands every
-//! fish with one frame (the formation's common start).
+//! fish with one frame (the formation's common start). [`Fleet::command_cpg`]
+//! sends a SET_CPG (the CPG's inputs directly: the formation-energy rail's
+//! amplitude scale).
 //!
 //! On a radio shared with TDMA rounds of PHASE broadcasts ([`Rounds`], the
 //! formation scenario) the host transmits only where neither its frames nor
@@ -105,7 +107,7 @@ impl Rounds {
 pub struct LinkSummary {
     /// Baud rate of the shared channel.
     pub baud: u32,
-    /// Commands (SET_GAIT, STOP) the host's application sent, broadcasts
+    /// Commands (SET_GAIT, SET_CPG, STOP) the host's application sent, broadcasts
     /// included (first transmissions).
     pub commands_sent: u64,
     /// Retransmissions of commands by the session (no ACK in time).

@@ -30,6 +30,11 @@
 //!   on-board extremum seeker (`shoal_cpg::feedback::ExtremumSeeker`) moves
 //!   its own lag to minimise its measured mean power, in slots of whole
 //!   tail beats held until the coupling has locked.
+//! * **Thrust balance** ([`Balance::Rail`], optional): every head on a
+//!   rail ([`Hold::Rail`], free along x) and every fish keeping its station
+//!   by an amplitude scale from a host-side PI on its camera-measured x,
+//!   commanded with SET_CPG; U is then the rail's self-propelled speed
+//!   ([`rail_speed`]) unless given.
 //! * **Seeds.** Replicate k of a scenario with master seed s draws every
 //!   fish's initial CPG phase uniformly in [0, 2 pi) from stream (s, k) and
 //!   seeds the radio from s + k: the same k gives the same initial phases
