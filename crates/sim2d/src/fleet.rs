@@ -17,7 +17,9 @@
 //! command). A command is sent only when it differs from the last one sent
 //! to that fish in the protocol's units (1 mHz, 1e-4 rad), and the run loops
 //! ask at most once per camera frame. [`Fleet::broadcast`] commands every
-//! fish with one frame (the formation's common start).
+//! fish with one frame (the formation's common start). [`Fleet::command_cpg`]
+//! sends a SET_CPG (the CPG's inputs directly: the formation-energy rail's
+//! amplitude scale).
 //!
 //! On a radio shared with TDMA rounds of PHASE broadcasts ([`Rounds`], the
 //! formation scenario) the host transmits only where neither its frames nor
@@ -30,7 +32,8 @@ use serde::Serialize;
 use shoal_link::radio::{RadioConfig, RadioStats, SimRadio};
 use shoal_link::session::{Event, Session, SessionConfig};
 use shoal_link::{
-    Ack, AckResult, BROADCAST, Decoder, MAX_WIRE, Message, Mode, Packet, Phase, SetGait, SetHeading,
+    Ack, AckResult, BROADCAST, Decoder, MAX_WIRE, Message, Mode, Packet, Phase, SetCpg, SetGait,
+    SetHeading,
 };
 
 use crate::board::{Controller, HOST_ID, SimTable, command_in_force};
@@ -105,7 +108,7 @@ impl Rounds {
 pub struct LinkSummary {
     /// Baud rate of the shared channel.
     pub baud: u32,
-    /// Commands (SET_GAIT, STOP) the host's application sent, broadcasts
+    /// Commands (SET_GAIT, SET_CPG, STOP) the host's application sent, broadcasts
     /// included (first transmissions).
     pub commands_sent: u64,
     /// Retransmissions of commands by the session (no ACK in time).
@@ -160,6 +163,7 @@ struct Board {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Sent {
     Gait(SetGait),
+    Cpg(SetCpg),
     Stop,
 }
 
@@ -302,8 +306,29 @@ impl Fleet {
     fn to_message(s: Sent) -> Message {
         match s {
             Sent::Gait(g) => Message::SetGait(g),
+            Sent::Cpg(c) => Message::SetCpg(c),
             Sent::Stop => Message::Stop,
         }
+    }
+
+    /// The host sends fish `i` a SET_CPG `cpg` (the CPG's inputs nu, R_i,
+    /// biases, X_i of eqs. 3.5-3.8 directly) at `now_us`: sent (true)
+    /// unless it equals the last command sent to that fish (the protocol's
+    /// units: 1 mHz, 1e-4 rad).
+    pub fn command_cpg(&mut self, i: usize, cpg: SetCpg, now_us: u64) -> Result<bool, SimError> {
+        let msg = Sent::Cpg(cpg);
+        let last = self
+            .last
+            .get_mut(i)
+            .ok_or_else(|| SimError::param("fish", format!("no fish {i}")))?;
+        if *last == Some(msg) {
+            return Ok(false);
+        }
+        *last = Some(msg);
+        self.summary.commands_sent += 1;
+        self.host
+            .send((i + 1) as u8, Self::to_message(msg), now_us / 1000);
+        Ok(true)
     }
 
     /// The host asks fish `i` for (nu, X) (nu = 0: STOP) at `now_us`: sent
@@ -417,7 +442,7 @@ impl Fleet {
         while let Some(p) = self.host.pop_outgoing() {
             if p.message.is_command() && p.header.dst != BROADCAST {
                 // A newer command to the same fish replaces a queued one of
-                // its kind (a gait: SET_GAIT or STOP; a SET_HEADING).
+                // its kind (a gait: SET_GAIT, SET_CPG or STOP; a SET_HEADING).
                 let heading = |m: &Message| matches!(m, Message::SetHeading(_));
                 self.queue.retain(|q| {
                     !(q.message.is_command()
