@@ -62,7 +62,10 @@ pub use error::{FormationError, Result};
 pub use onboard::{FishPhase, LawFloat, PhaseLaw};
 
 #[cfg(feature = "alloc")]
-pub use dynamics::{Integrator, Parallelism, PhaseModel, Rk4, SimOptions, Trajectory};
+pub use dynamics::{
+    AngleAdditionRk4, Arithmetic, Integrator, Parallelism, PhaseModel, Precision, Rk4, SimOptions,
+    Trajectory,
+};
 #[cfg(feature = "alloc")]
 pub use formation::{Formation, Position};
 #[cfg(feature = "alloc")]

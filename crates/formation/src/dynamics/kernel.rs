@@ -22,7 +22,7 @@ pub(super) trait Kernel {
 }
 
 #[cfg(feature = "std")]
-pub(super) struct Dispatch<K>(K);
+pub(super) struct Dispatch<K>(pub(super) K);
 
 #[cfg(feature = "std")]
 impl<K: Kernel> pulp::WithSimd for Dispatch<K> {

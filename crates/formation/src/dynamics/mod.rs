@@ -171,10 +171,12 @@ macro_rules! for_chunks {
 }
 
 mod dopri;
+mod fast;
 mod kernel;
 mod rk4;
 
 pub use dopri::{DopriOptions, DopriStats, DormandPrince};
+pub use fast::{AngleAdditionRk4, Arithmetic, DELTA_MAX, Isa, Precision};
 use kernel::{GatherPlan, PLAN_MIN, Tables, derivative_pass, gather_plan, sincos_pass};
 pub use rk4::Rk4;
 
@@ -268,7 +270,41 @@ pub fn simulate_cancellable(
     opts: &SimOptions,
     cancel: &AtomicBool,
 ) -> Result<Option<Trajectory>> {
+    simulate_cancellable_with(model, theta0, opts, Arithmetic::Exact, cancel)
+}
+
+/// [`simulate`] with the RK4 arithmetic chosen: [`Arithmetic::Exact`] is
+/// [`simulate`]; [`Arithmetic::AngleAddition`] runs [`AngleAdditionRk4`]
+/// (RK4 only: with Dormand-Prince it is a [`FormationError::Parameter`]).
+pub fn simulate_with(
+    model: &PhaseModel,
+    theta0: &[f64],
+    opts: &SimOptions,
+    arithmetic: Arithmetic,
+) -> Result<Trajectory> {
+    let never = AtomicBool::new(false);
+    // Never cancelled: always `Some`.
+    Ok(simulate_cancellable_with(model, theta0, opts, arithmetic, &never)?.unwrap_or_default())
+}
+
+/// [`simulate_with`] with the cancellation hook of [`simulate_cancellable`].
+pub fn simulate_cancellable_with(
+    model: &PhaseModel,
+    theta0: &[f64],
+    opts: &SimOptions,
+    arithmetic: Arithmetic,
+    cancel: &AtomicBool,
+) -> Result<Option<Trajectory>> {
     model.check_phases(theta0)?;
+    if let Arithmetic::AngleAddition { resync_steps, .. } = arithmetic {
+        fast::check_resync(resync_steps)?;
+        if !matches!(opts.integrator, Integrator::Rk4 { .. }) {
+            return Err(FormationError::Parameter {
+                name: "arithmetic",
+                reason: "angle addition is an RK4 kernel; Dormand-Prince takes Exact",
+            });
+        }
+    }
     positive("t_end", opts.t_end)?;
     positive("sample_interval", opts.sample_interval)?;
     let n = model.len();
@@ -292,14 +328,36 @@ pub fn simulate_cancellable(
             let (steps, stride) = (steps as u64, stride as u64);
             traj.times.reserve((steps / stride + 2) as usize);
             let mut rk = Rk4::new(n, opts.parallelism);
+            let mut fast = match arithmetic {
+                Arithmetic::Exact => None,
+                Arithmetic::AngleAddition {
+                    resync_steps,
+                    precision,
+                } => Some(AngleAdditionRk4::new(
+                    model,
+                    &theta,
+                    resync_steps,
+                    precision,
+                    opts.parallelism,
+                )?),
+            };
             for s in 1..=steps {
                 if s % CANCEL_STRIDE == 0 && cancel.load(Ordering::Relaxed) {
                     return Ok(None);
                 }
-                rk.step_unchecked(model, &mut theta, dt);
+                let now: &[f64] = match &mut fast {
+                    None => {
+                        rk.step_unchecked(model, &mut theta, dt);
+                        &theta
+                    }
+                    Some(f) => {
+                        f.step_unchecked(model, dt);
+                        f.phases()
+                    }
+                };
                 if s % stride == 0 || s == steps {
                     traj.times.push(s as f64 * dt);
-                    traj.phases.extend_from_slice(&theta);
+                    traj.phases.extend_from_slice(now);
                 }
             }
         }
