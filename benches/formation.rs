@@ -7,7 +7,9 @@
 //!    beside the vectorised NumPy/SciPy sparse RK4 of
 //!    `benches/formation_numpy.py` on the same graph (checked to agree with
 //!    the Rust integration to 1e-9 after 20 steps), and the ratio at
-//!    n ~ 10^4 (target: >= 10).
+//!    n ~ 10^4 (target: >= 10); at n ~ 10^4 also the opt-in angle-addition
+//!    kernels (f64 and f32, dispatched and forced AVX2) beside the NumPy
+//!    `diagonals` and `diagonals32` (float32) forms.
 //!
 //! The interpreter is `$SHOAL_PYTHON`, else `.venv/bin/python`, else
 //! `python3`, whichever imports numpy and scipy; without one the table says
@@ -21,7 +23,7 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
-use shoal_formation::dynamics::{Parallelism, PhaseModel, Rk4};
+use shoal_formation::dynamics::{AngleAdditionRk4, Isa, Parallelism, PhaseModel, Precision, Rk4};
 use shoal_formation::formation::Formation;
 use shoal_formation::rng;
 
@@ -83,6 +85,9 @@ fn thread_cpu_s() -> Option<f64> {
     Some(ns * 1e-9)
 }
 
+/// Steps between two resyncs of the angle-addition kernels here.
+const RESYNC: u32 = 64;
+
 /// Oscillator-steps per second of `par` on `f`, timed over ~`secs`: (wall
 /// clock, per CPU second of this thread; the latter only for serial runs).
 fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> (f64, Option<f64>) {
@@ -90,8 +95,45 @@ fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> (f64, Option<f64>) {
     let n = f.len();
     let mut theta = rng::initial_phases(1, 0, n);
     let mut rk = Rk4::new(n, par);
+    rate(n, par, secs, || {
+        rk.step(&model, &mut theta, DT).expect("step")
+    })
+}
+
+/// [`rust_rate`] of the angle-addition kernel in `p` on `isa` (serial):
+/// CPU rate, and max |phase difference| from the exact kernel after 1000
+/// steps.
+fn fast_rate(f: &Formation, p: Precision, isa: Isa, secs: f64) -> (Option<f64>, f64) {
+    let model = model_of(f);
+    let n = f.len();
+    let th0 = rng::initial_phases(1, 0, n);
+    let mut k =
+        AngleAdditionRk4::new(&model, &th0, RESYNC, p, Parallelism::Serial).expect("kernel");
+    k.set_isa(isa).expect("instruction set");
+    let mut exact = th0.clone();
+    let mut rk = Rk4::new(n, Parallelism::Serial);
+    for _ in 0..1000 {
+        k.step(&model, DT).expect("step");
+        rk.step(&model, &mut exact, DT).expect("step");
+    }
+    let diff = max_diff(k.phases(), &exact);
+    let (_, cpu) = rate(n, Parallelism::Serial, secs, || {
+        k.step(&model, DT).expect("step")
+    });
+    (cpu, diff)
+}
+
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// Times `step` (n oscillators) over ~`secs` after 10 warm-up steps.
+fn rate(n: usize, par: Parallelism, secs: f64, mut step: impl FnMut()) -> (f64, Option<f64>) {
     for _ in 0..10 {
-        rk.step(&model, &mut theta, DT).expect("step");
+        step();
     }
     let batch = (1_000_000 / n).max(1);
     let c0 = thread_cpu_s();
@@ -99,11 +141,10 @@ fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> (f64, Option<f64>) {
     let mut steps = 0usize;
     while t0.elapsed() < Duration::from_secs_f64(secs) {
         for _ in 0..batch {
-            rk.step(&model, &mut theta, DT).expect("step");
+            step();
         }
         steps += batch;
     }
-    black_box(&theta);
     let work = (n * steps) as f64;
     let wall = work / t0.elapsed().as_secs_f64();
     let cpu = match (par, c0, thread_cpu_s()) {
@@ -135,8 +176,9 @@ fn write(path: PathBuf, bytes: impl IntoIterator<Item = u8>) {
 
 /// Runs the NumPy implementation on `f`: (osc-steps/s wall, per CPU second,
 /// max |difference| from the Rust RK4 after 20 steps).
-/// `mode`: `csr` (sparse mat-vecs) or `diagonals` (the improved form:
-/// shifted slices, one tan per stage, in place; issue 16).
+/// `mode`: `csr` (sparse mat-vecs), `diagonals` (the improved form:
+/// shifted slices, one tan per stage, in place; issue 16) or
+/// `diagonals32` (the same in float32).
 fn numpy_rate(py: &str, f: &Formation, secs: f64, mode: &str) -> Result<(f64, f64, f64), String> {
     let dir = std::env::temp_dir().join(format!(
         "shoal-formation-bench-{}-{mode}",
@@ -224,20 +266,45 @@ fn summary() {
         let (p, _) = rust_rate(&f, Parallelism::Rayon, secs);
         let cpu = s_cpu.map_or("-".to_string(), |c| format!("{c:.3e}"));
         println!("   {name:>5} n = {n:>8}: serial wall {s:.3e} cpu {cpu}  rayon wall {p:.3e}");
+        let big = n > 1000 && n <= 20_000;
+        let mut fast = Vec::new();
+        if big {
+            for (p, isa, label) in [
+                (Precision::F64, Isa::Best, "f64 dispatched"),
+                (Precision::F64, Isa::X86V3, "f64 AVX2"),
+                (Precision::F32, Isa::Best, "f32 dispatched"),
+                (Precision::F32, Isa::X86V3, "f32 AVX2"),
+            ] {
+                let (cpu, diff) = fast_rate(&f, p, isa, secs);
+                let c = cpu.map_or("-".to_string(), |c| format!("{c:.3e}"));
+                println!(
+                    "         angle addition {label:>14} (resync {RESYNC}): cpu {c} (max |diff| from exact after 1000 steps {diff:.1e})"
+                );
+                fast.push((p, label, cpu));
+            }
+        }
         if let (Some(py), true) = (&py, n <= 20_000) {
-            for mode in ["csr", "diagonals"] {
+            for mode in ["csr", "diagonals", "diagonals32"] {
                 match numpy_rate(py, &f, secs, mode) {
                     Ok((r, r_cpu, diff)) => {
-                        assert!(
-                            diff < 1e-9,
-                            "numpy ({mode}) and Rust RK4 disagree by {diff}"
-                        );
+                        // float32 NumPy phases: ~1e-5 rad after 20 steps.
+                        let tol = if mode == "diagonals32" { 1e-3 } else { 1e-9 };
+                        assert!(diff < tol, "numpy ({mode}) and Rust RK4 disagree by {diff}");
                         let cpu_ratio =
                             s_cpu.map_or("-".to_string(), |c| format!("{:.1}x", c / r_cpu));
                         println!(
                             "         numpy {mode:>9}: wall {r:.3e} cpu {r_cpu:.3e} (agrees to {diff:.1e} after 20 steps); Rust serial / numpy: wall {:.1}x, cpu {cpu_ratio}",
                             s / r
                         );
+                        for (p, label, cpu) in &fast {
+                            let same = (*p == Precision::F32) == (mode == "diagonals32");
+                            if let (true, true, Some(c)) = (same, mode != "csr", cpu) {
+                                println!(
+                                    "           angle addition {label} / numpy {mode}: cpu {:.1}x",
+                                    c / r_cpu
+                                );
+                            }
+                        }
                     }
                     Err(e) => println!("   numpy ({mode}) run failed: {e}"),
                 }

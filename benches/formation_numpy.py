@@ -11,7 +11,12 @@ mask, the rest as a small CSR matrix; sin and cos from one tan(theta/2)
 (s = 2t / (1 + t^2), c = (1 - t^2) / (1 + t^2)); every stage in
 preallocated buffers, in place.
 
-Usage: formation_numpy.py DIR STEPS_CHECK SECONDS [csr|diagonals]
+Mode `diagonals32` (issue 16 round 4) is `diagonals` with every array,
+the phases included, in float32: the baseline of the f32 angle-addition
+kernel (which keeps its phases in f64, so it is the more accurate of the
+two).
+
+Usage: formation_numpy.py DIR STEPS_CHECK SECONDS [csr|diagonals|diagonals32]
 DIR holds offsets.u32, neighbours.u32, theta0.f64 and params.f64 (omega,
 gamma, dt) written by benches/formation.rs. Prints
 "osc_steps_per_s=X" (wall clock) and "osc_steps_per_cpu_s=Y" (this
@@ -26,8 +31,10 @@ import numpy as np
 import scipy.sparse as sp
 
 
-def diagonal_stepper(offsets, nbrs, n, omega, gamma, dt):
-    """The RK4 step of eq. (4.4) with the neighbour sums over shifted slices."""
+def diagonal_stepper(offsets, nbrs, n, omega, gamma, dt, dtype=np.float64):
+    """The RK4 step of eq. (4.4) with the neighbour sums over shifted slices,
+    every array in `dtype` (float64 or float32)."""
+    omega, gamma, dt = dtype(omega), dtype(gamma), dtype(dt)
     rows = np.repeat(np.arange(n), np.diff(offsets))
     k = nbrs - rows
     uniq, counts = np.unique(k, return_counts=True)
@@ -36,27 +43,29 @@ def diagonal_stepper(offsets, nbrs, n, omega, gamma, dt):
     for d in common:
         d = int(d)
         lo, hi = max(0, -d), min(n, n - d)
-        mask = np.zeros(n)
+        mask = np.zeros(n, dtype=dtype)
         mask[rows[k == d]] = 1.0
         diags.append((d, lo, hi, mask[lo:hi].copy()))
     rest = ~np.isin(k, common)
     a_rest = sp.csr_matrix(
-        (np.ones(int(rest.sum())), (rows[rest], nbrs[rest])), shape=(n, n)
+        (np.ones(int(rest.sum()), dtype=dtype), (rows[rest], nbrs[rest])),
+        shape=(n, n),
     )
     has_rest = a_rest.nnz > 0
-    t, t2, den, s, c, acc, tmp, tmp2 = (np.empty(n) for _ in range(8))
-    ks = [np.empty(n) for _ in range(4)]
-    stage = np.empty(n)
+    t, t2, den, s, c, acc, tmp, tmp2 = (np.empty(n, dtype=dtype) for _ in range(8))
+    ks = [np.empty(n, dtype=dtype) for _ in range(4)]
+    stage = np.empty(n, dtype=dtype)
+    half, one, two, sixth = dtype(0.5), dtype(1.0), dtype(2.0), dtype(dt / dtype(6.0))
 
     def f(th: np.ndarray, out: np.ndarray) -> None:
-        np.multiply(th, 0.5, out=t)
+        np.multiply(th, half, out=t)
         np.tan(t, out=t)
         np.multiply(t, t, out=t2)
-        np.add(t2, 1.0, out=den)
+        np.add(t2, one, out=den)
         np.reciprocal(den, out=den)
         np.multiply(t, den, out=s)
-        np.multiply(s, 2.0, out=s)
-        np.subtract(1.0, t2, out=c)
+        np.multiply(s, two, out=s)
+        np.subtract(one, t2, out=c)
         np.multiply(c, den, out=c)
         acc.fill(0.0)
         for d, lo, hi, mask in diags:
@@ -76,20 +85,20 @@ def diagonal_stepper(offsets, nbrs, n, omega, gamma, dt):
     def step(th: np.ndarray) -> np.ndarray:
         k1, k2, k3, k4 = ks
         f(th, k1)
-        np.multiply(k1, 0.5 * dt, out=stage)
+        np.multiply(k1, half * dt, out=stage)
         np.add(stage, th, out=stage)
         f(stage, k2)
-        np.multiply(k2, 0.5 * dt, out=stage)
+        np.multiply(k2, half * dt, out=stage)
         np.add(stage, th, out=stage)
         f(stage, k3)
         np.multiply(k3, dt, out=stage)
         np.add(stage, th, out=stage)
         f(stage, k4)
         k2 += k3
-        k2 *= 2.0
+        k2 *= two
         k1 += k2
         k1 += k4
-        k1 *= dt / 6.0
+        k1 *= sixth
         return th + k1
 
     return step
@@ -122,8 +131,11 @@ def main() -> None:
 
     elif mode == "diagonals":
         step = diagonal_stepper(offsets, nbrs, n, omega, gamma, dt)
+    elif mode == "diagonals32":
+        step = diagonal_stepper(offsets, nbrs, n, omega, gamma, dt, np.float32)
+        theta0 = theta0.astype(np.float32)
     else:
-        raise SystemExit(f"unknown mode {mode!r}: csr or diagonals")
+        raise SystemExit(f"unknown mode {mode!r}: csr, diagonals or diagonals32")
 
     th = theta0.copy()
     for _ in range(steps_check):

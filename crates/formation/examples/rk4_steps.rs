@@ -3,7 +3,12 @@
 //! (Ir(K2) - Ir(K1)) / ((K2 - K1) n). `rk4_steps K hash` prints a hash of
 //! the final phases' bits on several graphs instead (bit-identity checks
 //! across builds).
-use shoal_formation::dynamics::{Parallelism, PhaseModel, Rk4};
+//!
+//! `rk4_steps K KERNEL [avx2]` runs the opt-in angle-addition kernel
+//! instead: KERNEL is `f64` or `f32` (resync every 64 steps), `avx2`
+//! forces the x86-64-v3 path on an AVX-512 CPU; `rk4_steps K KERNEL hash`
+//! prints its hashes.
+use shoal_formation::dynamics::{AngleAdditionRk4, Isa, Parallelism, PhaseModel, Precision, Rk4};
 use shoal_formation::formation::Formation;
 use shoal_formation::graph::Graph;
 use shoal_formation::rng;
@@ -13,10 +18,26 @@ fn diamond(cols: usize, width: usize) -> Formation {
     Formation::diamond(&lengths).expect("diamond")
 }
 
-fn run(g: Graph, steps: usize, par: Parallelism, dt: f64) -> Vec<f64> {
+/// The kernel: the exact one, or angle addition in a precision on an
+/// instruction set.
+#[derive(Clone, Copy)]
+enum Kernel {
+    Exact,
+    Fast(Precision, Isa),
+}
+
+fn run(g: Graph, steps: usize, par: Parallelism, dt: f64, kernel: Kernel) -> Vec<f64> {
     let n = g.len();
     let model = PhaseModel::new(g, 4.69, 1.0).expect("model");
     let mut theta = rng::initial_phases(1, 0, n);
+    if let Kernel::Fast(p, isa) = kernel {
+        let mut f = AngleAdditionRk4::new(&model, &theta, 64, p, par).expect("kernel");
+        f.set_isa(isa).expect("instruction set");
+        for _ in 0..steps {
+            f.step(&model, dt).expect("step");
+        }
+        return f.phases().to_vec();
+    }
     let mut rk = Rk4::new(n, par);
     for _ in 0..steps {
         rk.step(&model, &mut theta, dt).expect("step");
@@ -27,7 +48,23 @@ fn run(g: Graph, steps: usize, par: Parallelism, dt: f64) -> Vec<f64> {
 fn main() {
     let mut args = std::env::args().skip(1);
     let steps: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(10);
-    if args.next().as_deref() == Some("hash") {
+    let mut next = args.next();
+    let mut kernel = Kernel::Exact;
+    if let Some(p) = match next.as_deref() {
+        Some("f64") => Some(Precision::F64),
+        Some("f32") => Some(Precision::F32),
+        _ => None,
+    } {
+        next = args.next();
+        let isa = if next.as_deref() == Some("avx2") {
+            next = args.next();
+            Isa::X86V3
+        } else {
+            Isa::Best
+        };
+        kernel = Kernel::Fast(p, isa);
+    }
+    if next.as_deref() == Some("hash") {
         // Irregular: node i hears (i * 7 + 3) % n, i + 1 and i + 2 on runs
         // of varying length, nothing for i % 97 == 0 (gathered reads).
         let n = 1500;
@@ -71,7 +108,7 @@ fn main() {
         for (name, g, par) in cases {
             for dt in [0.01, 1e5] {
                 let n = g.len();
-                let th = run(g.clone(), steps, par, dt);
+                let th = run(g.clone(), steps, par, dt, kernel);
                 let h = th.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, x| {
                     (h ^ x.to_bits()).wrapping_mul(0x0000_0100_0000_01b3)
                 });
@@ -80,6 +117,12 @@ fn main() {
         }
         return;
     }
-    let theta = run(diamond(100, 99).graph(), steps, Parallelism::Serial, 0.01);
+    let theta = run(
+        diamond(100, 99).graph(),
+        steps,
+        Parallelism::Serial,
+        0.01,
+        kernel,
+    );
     println!("{}", theta.iter().sum::<f64>());
 }

@@ -355,6 +355,7 @@ fn step_work<T: Real>(
     isa: Isa,
 ) {
     let n = theta.len();
+    let _ = n; // only the parallel (std) path looks at n
     if resync {
         let y: &[f64] = theta;
         let (sin, cos) = (&mut w.base.sin[..], &mut w.base.cos[..]);
