@@ -241,3 +241,46 @@ fn monte_carlo_and_spectrum() {
     assert!(ev[0].abs() < 1e-12);
     assert!(ev.iter().any(|x| (x - 2.0).abs() < 1e-12));
 }
+
+/// `--arithmetic f64|f32` (the opt-in angle-addition kernel): the same
+/// antiphase state and sync time as the exact kernel on Fig. 4.4's run;
+/// `--resync-steps` without it, 0, and with `--adaptive` are one-line
+/// errors with exit 2.
+#[test]
+fn simulate_arithmetic_option() {
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "formation",
+            "simulate",
+            "--diamond",
+            "2,3,4,3,2",
+            "--duration",
+            "200",
+            "--json",
+        ];
+        a.extend_from_slice(extra);
+        json(&a)
+    };
+    let exact = run(&[]);
+    assert_eq!(exact, run(&["--arithmetic", "exact"]));
+    let t = exact["sync_time"].as_f64().unwrap();
+    for (ar, tol) in [("f64", 1e-9), ("f32", 1e-4)] {
+        let v = run(&["--arithmetic", ar, "--resync-steps", "16"]);
+        let err = v["max_antiphase_error"].as_f64().unwrap();
+        assert!(err < tol, "{ar}: {err}");
+        let ts = v["sync_time"].as_f64().unwrap();
+        assert!((ts - t).abs() <= 0.1 + 1e-9, "{ar}: sync {ts} vs {t}");
+    }
+    for args in [
+        &["--resync-steps", "5"][..],
+        &["--arithmetic", "f64", "--resync-steps", "0"],
+        &["--arithmetic", "f32", "--adaptive", "1e-6"],
+        &["--arithmetic", "f16"],
+    ] {
+        let mut a = vec!["formation", "simulate", "--diamond", "2,3,4,3,2"];
+        a.extend_from_slice(args);
+        let (code, out, err) = shoal(&a);
+        assert_eq!(code, 2, "{args:?}: {out}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+    }
+}

@@ -15,7 +15,8 @@ use std::path::PathBuf;
 use serde_json::{Value, json};
 use shoal_formation::analysis::{self, MonteCarloOptions};
 use shoal_formation::dynamics::{
-    DopriOptions, Integrator, Parallelism, PhaseModel, SimOptions, simulate,
+    Arithmetic, DopriOptions, Integrator, Parallelism, PhaseModel, Precision, SimOptions,
+    simulate_with,
 };
 use shoal_formation::formation::Formation;
 use shoal_formation::graph::Graph;
@@ -113,6 +114,14 @@ pub struct SimulateArgs {
     /// Adaptive Dormand-Prince 5(4) instead of RK4, with this tolerance.
     #[arg(long, allow_negative_numbers = true)]
     pub adaptive: Option<f64>,
+    /// RK4 arithmetic: `exact` (default), or the opt-in angle-addition
+    /// kernel in f64 or f32 (docs/formation.md; RK4 only).
+    #[arg(long, value_enum, default_value_t = ArithmeticArg::Exact)]
+    pub arithmetic: ArithmeticArg,
+    /// Steps between two full sine/cosine re-synchronisations of
+    /// `--arithmetic f64|f32` (>= 1; default 64).
+    #[arg(long)]
+    pub resync_steps: Option<u32>,
     /// Write the phases (time, theta_1..theta_n) as CSV.
     #[arg(long)]
     pub csv_phases: Option<PathBuf>,
@@ -122,6 +131,17 @@ pub struct SimulateArgs {
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `--arithmetic` of `shoal formation simulate`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum ArithmeticArg {
+    /// The exact kernel (bit-fixed sine/cosine of every stage).
+    Exact,
+    /// Angle addition in f64.
+    F64,
+    /// Angle addition in f32 (phases in f64).
+    F32,
 }
 
 /// `shoal formation monte-carlo` (in the rotating frame, omega = 0 as
@@ -363,6 +383,23 @@ fn run_simulate(a: &SimulateArgs) -> CliResult {
         }),
         None => Integrator::Rk4 { dt: d.dt },
     };
+    let precision = match a.arithmetic {
+        ArithmeticArg::Exact => None,
+        ArithmeticArg::F64 => Some(Precision::F64),
+        ArithmeticArg::F32 => Some(Precision::F32),
+    };
+    let arithmetic = match (precision, a.resync_steps) {
+        (None, Some(_)) => {
+            return Err(usage(
+                "--resync-steps applies to --arithmetic f64 or f32 only",
+            ));
+        }
+        (None, None) => Arithmetic::Exact,
+        (Some(precision), r) => Arithmetic::AngleAddition {
+            resync_steps: r.unwrap_or(64),
+            precision,
+        },
+    };
     let traj = with_threads(d.threads, |parallelism| {
         let o = SimOptions {
             t_end: d.duration,
@@ -370,7 +407,7 @@ fn run_simulate(a: &SimulateArgs) -> CliResult {
             integrator,
             parallelism,
         };
-        simulate(&model, &th0, &o).map_err(usage_of)
+        simulate_with(&model, &th0, &o, arithmetic).map_err(usage_of)
     })?;
     let sum = analysis::summarize(&graph, &traj, d.tol).map_err(usage_of)?;
     let mut phases_csv = None;
