@@ -22,7 +22,7 @@ pub const MAX_STEPS_PER_TICK: u32 = 16;
 
 /// The largest heading-hold gain the fish accepts (rad of offset per rad of
 /// heading error). A sanity bound, not the stability bound: the loop is
-/// stable for k kappa < 2 beta (Routh-Hurwitz, [`shoal_cpg::HeadingLoop`]),
+/// stable for k kappa < 2 beta (Routh-Hurwitz, [`shoal_cpg::feedback::HeadingLoop`]),
 /// and the turn rate per offset kappa is the plant's, which only the host
 /// (or a measurement on the robot) knows. At k = 50 a heading error of
 /// 0.02 rad (1 degree) already saturates a 1 rad offset.
@@ -431,7 +431,7 @@ impl<T: FishFloat, const ROWS: usize, const NB: usize> FishController<T, ROWS, N
     /// [-pi, pi)); `gain` k in (0, [`MAX_HEADING_GAIN`]]; `limit` (rad, the
     /// saturation of |X|) in (0, the transition layer's largest |X|]. The
     /// closed loop is stable for 0 < k kappa < 2 beta
-    /// ([`shoal_cpg::HeadingLoop`]); checking k against the robot's kappa
+    /// ([`shoal_cpg::feedback::HeadingLoop`]); checking k against the robot's kappa
     /// is the host's part. Errors: the values outside those ranges; the
     /// hold in force is then unchanged.
     pub fn set_heading_hold(&mut self, target: T, gain: T, limit: T) -> Result<()> {

@@ -75,7 +75,8 @@ pub enum Isa {
     X86V3,
 }
 
-/// Largest |delta| of the Taylor polynomials of [`Real::sincos_small`].
+/// Largest |delta| of the Taylor polynomials of the angle addition
+/// (beyond it a block's stage falls back to the full sine/cosine).
 pub const DELTA_MAX: f64 = 0.125;
 
 /// The float type of the carried (sin, cos): f64 or f32.
