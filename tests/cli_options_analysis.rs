@@ -195,6 +195,16 @@ fn table() -> Vec<Leaf> {
             Changes,
         ),
         e("adaptive", &["--adaptive", "1e-6"], Changes),
+        // The opt-in angle-addition kernel: f32 arithmetic changes the
+        // phases' last digits; the resync interval shows beside it (alone
+        // it is a usage error, tested in tests/formation_cli.rs).
+        e("arithmetic", &["--arithmetic", "f32"], Changes),
+        eb(
+            "resync-steps",
+            &["--arithmetic", "f32"],
+            &["--resync-steps", "2"],
+            Changes,
+        ),
         e("csv-phases", &["--csv-phases", "@OUT/phases.csv"], Changes),
         e("csv-diffs", &["--csv-diffs", "@OUT/diffs.csv"], Changes),
         e("json", &["--json"], Rejected),

@@ -51,6 +51,56 @@ fn encode_set_gait_prints_the_golden_frame() {
 }
 
 #[test]
+fn encode_set_heading_hold_and_off_print_the_golden_frames() {
+    for (args, name) in [
+        (
+            vec![
+                "hold", "--target", "1.25", "--gain", "2", "--limit", "0.8", "--dst", "3", "--seq",
+                "9",
+            ],
+            "set_heading_hold",
+        ),
+        (vec!["off", "--dst", "3", "--seq", "10"], "set_heading_off"),
+    ] {
+        let out = shoal()
+            .args(["link", "encode", "set-heading"])
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert_eq!(
+            String::from_utf8(out.stdout).unwrap().trim(),
+            golden(name),
+            "{args:?}"
+        );
+    }
+    // A value the protocol cannot carry, a NaN, an option `off` does not
+    // read: one-line errors, exit status 2.
+    for args in [
+        vec!["hold", "--target", "0", "--gain", "1e9", "--limit", "0.5"],
+        vec!["hold", "--target", "nan", "--gain", "1", "--limit", "0.5"],
+        vec!["off", "--gain", "1"],
+        vec!["hold", "--target", "0", "--gain", "1"],
+    ] {
+        let out = shoal()
+            .args(["link", "encode", "set-heading"])
+            .args(&args)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !err.trim().is_empty() && out.stdout.is_empty(),
+            "{args:?}: {err}"
+        );
+    }
+}
+
+#[test]
 fn decode_prints_json_and_rejects_corrupt_or_truncated_frames() {
     let hex = golden("set_gait_acceptance");
     let out = shoal()

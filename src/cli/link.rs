@@ -14,7 +14,7 @@ use shoal_link::mcap_log::McapLogger;
 use shoal_link::transport::{SerialTransport, Transport};
 use shoal_link::{
     Ack, AckResult, Angle, BudgetConfig, Decoder, Feedback, Freq, Header, Heartbeat, MAX_WIRE,
-    Message, Mode, Packet, Phase, Phase16, SPECS, SetCpg, SetGait, TimeSync, Voltage,
+    Message, Mode, Packet, Phase, Phase16, SPECS, SetCpg, SetGait, SetHeading, TimeSync, Voltage,
 };
 
 use super::{CliError, CliResult};
@@ -193,6 +193,43 @@ pub enum EncodeMessage {
     },
     /// STOP.
     Stop {
+        /// The frame header (addresses, sequence, flags, epoch).
+        #[command(flatten)]
+        header: HeaderArgs,
+    },
+    /// SET_HEADING: the fish's on-board heading hold (`hold`) or its end
+    /// (`off`).
+    SetHeading {
+        /// Hold a heading, or switch the hold off.
+        #[command(subcommand)]
+        hold: HeadingHold,
+    },
+}
+
+/// The two forms of SET_HEADING (docs/link-protocol.md, docs/fish.md).
+#[derive(Debug, Subcommand)]
+pub enum HeadingHold {
+    /// Hold heading `--target` with gain `--gain`, the steering offset
+    /// saturated at `--limit`.
+    Hold {
+        /// Target heading (rad, counter-clockwise from the sensor's zero;
+        /// reduced to [-pi, pi)).
+        #[arg(long, allow_negative_numbers = true)]
+        target: f64,
+        /// Gain k (rad of offset per rad of heading error; the fish accepts
+        /// (0, 50]).
+        #[arg(long, allow_negative_numbers = true)]
+        gain: f64,
+        /// Saturation of the steering offset |X| (rad; the fish accepts
+        /// (0, 1]).
+        #[arg(long, allow_negative_numbers = true)]
+        limit: f64,
+        /// The frame header (addresses, sequence, flags, epoch).
+        #[command(flatten)]
+        header: HeaderArgs,
+    },
+    /// Switch the hold off (the last SET_GAIT's offset is in force again).
+    Off {
         /// The frame header (addresses, sequence, flags, epoch).
         #[command(flatten)]
         header: HeaderArgs,
@@ -460,6 +497,21 @@ fn build(m: &EncodeMessage) -> CliResult<Packet> {
             )
         }
         EncodeMessage::Stop { header: h } => (h, Message::Stop),
+        EncodeMessage::SetHeading {
+            hold:
+                HeadingHold::Hold {
+                    target,
+                    gain,
+                    limit,
+                    header: h,
+                },
+        } => (
+            h,
+            Message::SetHeading(SetHeading::new(*target, *gain, *limit).map_err(core)?),
+        ),
+        EncodeMessage::SetHeading {
+            hold: HeadingHold::Off { header: h },
+        } => (h, Message::SetHeading(SetHeading::off())),
     };
     Ok(Packet {
         header: header(h),
