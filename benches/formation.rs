@@ -90,11 +90,12 @@ const RESYNC: u32 = 64;
 
 /// Oscillator-steps per second of `par` on `f`, timed over ~`secs`: (wall
 /// clock, per CPU second of this thread; the latter only for serial runs).
-fn rust_rate(f: &Formation, par: Parallelism, secs: f64) -> (f64, Option<f64>) {
+fn rust_rate(f: &Formation, par: Parallelism, isa: Isa, secs: f64) -> (f64, Option<f64>) {
     let model = model_of(f);
     let n = f.len();
     let mut theta = rng::initial_phases(1, 0, n);
     let mut rk = Rk4::new(n, par);
+    rk.set_isa(isa).expect("instruction set");
     rate(n, par, secs, || {
         rk.step(&model, &mut theta, DT).expect("step")
     })
@@ -174,12 +175,31 @@ fn write(path: PathBuf, bytes: impl IntoIterator<Item = u8>) {
     std::fs::write(path, bytes.into_iter().collect::<Vec<u8>>()).expect("write bench file");
 }
 
-/// Runs the NumPy implementation on `f`: (osc-steps/s wall, per CPU second,
-/// max |difference| from the Rust RK4 after 20 steps).
+/// Runs the NumPy implementation on `f` ([`NumpyRun`]); `avx2_only`
+/// restricts NumPy to its AVX2 kernels ([`NUMPY_ABOVE_AVX2`]).
 /// `mode`: `csr` (sparse mat-vecs), `diagonals` (the improved form:
 /// shifted slices, one tan per stage, in place; issue 16) or
 /// `diagonals32` (the same in float32).
-fn numpy_rate(py: &str, f: &Formation, secs: f64, mode: &str) -> Result<(f64, f64, f64), String> {
+/// The NumPy SIMD targets above AVX2 that [`numpy_rate`] disables for the
+/// AVX2 comparison (`NPY_DISABLE_CPU_FEATURES`, NumPy >= 2.4 names).
+const NUMPY_ABOVE_AVX2: &str = "X86_V4 AVX512_ICL";
+
+/// A NumPy run: (osc-steps/s wall, per CPU second, max |difference| from
+/// the Rust RK4 after 20 steps, NumPy's SIMD targets in use).
+struct NumpyRun {
+    wall: f64,
+    cpu: f64,
+    diff: f64,
+    simd: String,
+}
+
+fn numpy_rate(
+    py: &str,
+    f: &Formation,
+    secs: f64,
+    mode: &str,
+    avx2_only: bool,
+) -> Result<NumpyRun, String> {
     let dir = std::env::temp_dir().join(format!(
         "shoal-formation-bench-{}-{mode}",
         std::process::id()
@@ -206,7 +226,11 @@ fn numpy_rate(py: &str, f: &Formation, secs: f64, mode: &str) -> Result<(f64, f6
         [4.69f64, 1.0, DT].iter().flat_map(|x| x.to_le_bytes()),
     );
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/formation_numpy.py");
-    let out = Command::new(py)
+    let mut cmd = Command::new(py);
+    if avx2_only {
+        cmd.env("NPY_DISABLE_CPU_FEATURES", NUMPY_ABOVE_AVX2);
+    }
+    let out = cmd
         .arg(&script)
         .arg(&dir)
         .arg("20")
@@ -226,6 +250,11 @@ fn numpy_rate(py: &str, f: &Formation, secs: f64, mode: &str) -> Result<(f64, f6
     };
     let rate = field("osc_steps_per_s=")?;
     let cpu_rate = field("osc_steps_per_cpu_s=")?;
+    let simd = text
+        .lines()
+        .find_map(|l| l.strip_prefix("simd="))
+        .unwrap_or("?")
+        .to_string();
     let bytes = std::fs::read(dir.join("numpy_final.f64")).map_err(|e| e.to_string())?;
     let np_final: Vec<f64> = bytes
         .chunks_exact(8)
@@ -243,7 +272,12 @@ fn numpy_rate(py: &str, f: &Formation, secs: f64, mode: &str) -> Result<(f64, f6
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     let _ = std::fs::remove_dir_all(&dir);
-    Ok((rate, cpu_rate, diff))
+    Ok(NumpyRun {
+        wall: rate,
+        cpu: cpu_rate,
+        diff,
+        simd,
+    })
 }
 
 fn summary() {
@@ -262,12 +296,19 @@ fn summary() {
     );
     for (name, f) in cases() {
         let n = f.len();
-        let (s, s_cpu) = rust_rate(&f, Parallelism::Serial, secs);
-        let (p, _) = rust_rate(&f, Parallelism::Rayon, secs);
+        let (s, s_cpu) = rust_rate(&f, Parallelism::Serial, Isa::Best, secs);
+        let (p, _) = rust_rate(&f, Parallelism::Rayon, Isa::Best, secs);
         let cpu = s_cpu.map_or("-".to_string(), |c| format!("{c:.3e}"));
         println!("   {name:>5} n = {n:>8}: serial wall {s:.3e} cpu {cpu}  rayon wall {p:.3e}");
         let big = n > 1000 && n <= 20_000;
         let mut fast = Vec::new();
+        if big && Rk4::new(1, Parallelism::Serial).set_isa(Isa::X86V3).is_ok() {
+            let (_, cpu) = rust_rate(&f, Parallelism::Serial, Isa::X86V3, secs);
+            let c = cpu.map_or("-".to_string(), |c| format!("{c:.3e}"));
+            println!("         exact kernel, forced AVX2: cpu {c}");
+            // Compared with the f64 NumPy baselines below.
+            fast.push((Precision::F64, "exact kernel AVX2".to_string(), cpu));
+        }
         if big {
             for (p, isa, label) in [
                 (Precision::F64, Isa::Best, "f64 dispatched"),
@@ -280,27 +321,51 @@ fn summary() {
                 println!(
                     "         angle addition {label:>14} (resync {RESYNC}): cpu {c} (max |diff| from exact after 1000 steps {diff:.1e})"
                 );
-                fast.push((p, label, cpu));
+                fast.push((p, format!("angle addition {label}"), cpu));
             }
         }
         if let (Some(py), true) = (&py, n <= 20_000) {
-            for mode in ["csr", "diagonals", "diagonals32"] {
-                match numpy_rate(py, &f, secs, mode) {
-                    Ok((r, r_cpu, diff)) => {
+            // The modes, then (on a CPU where NumPy uses more than AVX2) the
+            // improved forms again with NumPy restricted to AVX2: the
+            // like-for-like baseline of the forced-AVX2 Rust kernels.
+            let mut runs: Vec<(&str, bool)> = ["csr", "diagonals", "diagonals32"]
+                .map(|m| (m, false))
+                .into();
+            let mut wide = false;
+            let mut i = 0;
+            while i < runs.len() {
+                let (mode, avx2_only) = runs[i];
+                i += 1;
+                match numpy_rate(py, &f, secs, mode, avx2_only) {
+                    Ok(run) => {
+                        let diff = run.diff;
                         // float32 NumPy phases: ~1e-5 rad after 20 steps.
                         let tol = if mode == "diagonals32" { 1e-3 } else { 1e-9 };
                         assert!(diff < tol, "numpy ({mode}) and Rust RK4 disagree by {diff}");
+                        let r_cpu = run.cpu;
                         let cpu_ratio =
                             s_cpu.map_or("-".to_string(), |c| format!("{:.1}x", c / r_cpu));
+                        let label = if avx2_only {
+                            format!("{mode} (AVX2 only)")
+                        } else {
+                            mode.to_string()
+                        };
                         println!(
-                            "         numpy {mode:>9}: wall {r:.3e} cpu {r_cpu:.3e} (agrees to {diff:.1e} after 20 steps); Rust serial / numpy: wall {:.1}x, cpu {cpu_ratio}",
-                            s / r
+                            "         numpy {label:>9} [simd {}]: wall {:.3e} cpu {r_cpu:.3e} (agrees to {diff:.1e} after 20 steps); Rust serial / numpy: wall {:.1}x, cpu {cpu_ratio}",
+                            run.simd,
+                            run.wall,
+                            s / run.wall
                         );
-                        for (p, label, cpu) in &fast {
+                        if !avx2_only && !wide && run.simd.contains("X86_V4") {
+                            wide = true;
+                            runs.push(("diagonals", true));
+                            runs.push(("diagonals32", true));
+                        }
+                        for (p, flabel, cpu) in &fast {
                             let same = (*p == Precision::F32) == (mode == "diagonals32");
                             if let (true, true, Some(c)) = (same, mode != "csr", cpu) {
                                 println!(
-                                    "           angle addition {label} / numpy {mode}: cpu {:.1}x",
+                                    "           {flabel} / numpy {label}: cpu {:.1}x",
                                     c / r_cpu
                                 );
                             }

@@ -16,6 +16,12 @@ the phases included, in float32: the baseline of the f32 angle-addition
 kernel (which keeps its phases in f64, so it is the more accurate of the
 two).
 
+NumPy picks its SIMD kernels (np.sin, np.tan, ...) at run time; the
+script prints the targets in use ("simd=..."). `NPY_DISABLE_CPU_FEATURES=
+"X86_V4 AVX512_ICL"` (NumPy >= 2.4 names) restricts it to AVX2 on an
+AVX-512 CPU, as on an AVX2-only machine (benches/formation.rs does so for
+its AVX2 comparison).
+
 Usage: formation_numpy.py DIR STEPS_CHECK SECONDS [csr|diagonals|diagonals32]
 DIR holds offsets.u32, neighbours.u32, theta0.f64 and params.f64 (omega,
 gamma, dt) written by benches/formation.rs. Prints
@@ -104,6 +110,16 @@ def diagonal_stepper(offsets, nbrs, n, omega, gamma, dt, dtype=np.float64):
     return step
 
 
+def simd_targets() -> list[str]:
+    """NumPy's dispatched SIMD targets in use on this CPU (after
+    NPY_DISABLE_CPU_FEATURES), e.g. ['X86_V3', 'X86_V4', 'AVX512_ICL']."""
+    try:
+        from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    except ImportError:  # NumPy 1.x
+        from numpy.core._multiarray_umath import __cpu_dispatch__, __cpu_features__
+    return [t for t in __cpu_dispatch__ if __cpu_features__.get(t)]
+
+
 def main() -> None:
     d = Path(sys.argv[1])
     steps_check = int(sys.argv[2])
@@ -154,6 +170,7 @@ def main() -> None:
         if el >= seconds:
             break
     cpu = time.thread_time() - c0
+    print(f"simd={','.join(simd_targets()) or 'baseline'}")
     print(f"osc_steps_per_s={n * steps / el:.6e}")
     print(f"osc_steps_per_cpu_s={n * steps / cpu:.6e}")
 

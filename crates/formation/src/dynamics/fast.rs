@@ -8,7 +8,7 @@
 //! `cos(y + delta) = C cos delta - S sin delta` with S, C the carried
 //! values and `sin delta`, `cos delta` short Taylor polynomials, valid for
 //! |delta| <= [`DELTA_MAX`]; the step's new (S, C) come the same way from
-//! the step increment. A block of [`BLOCK`] nodes with a larger |delta|
+//! the step increment. A block of [`FAST_BLOCK`] nodes with a larger |delta|
 //! (or a NaN) takes the full sine/cosine of [`crate::math::sincos`]
 //! instead. Every `resync_steps` steps the carried values are recomputed
 //! from the phases with the full sine/cosine, which bounds their drift.
@@ -18,21 +18,27 @@
 //! 16 AVX-512 lanes) and the `omega h` part of the increment is added in
 //! f64, so the f32 rounding of omega does not drift all phases.
 //!
+//! The nodes are walked in the model's masked regions
+//! (`super::masked`): one vector loop over nearly all of a diamond, the
+//! terms a node lacks masked to +0.0, with the row-by-row loop's bits.
+//!
 //! Every node's arithmetic is the same in a serial and a rayon run and on
-//! every instruction set (plain multiplies and adds, no FMA contraction,
-//! blocks aligned to the fixed chunks), so the results are bit-identical
-//! across thread counts and dispatch targets.
+//! every instruction set (multiplies, adds and fused multiply-adds, which
+//! round once everywhere: [`Real::fma`]; blocks aligned to the fixed
+//! chunks), so the results are bit-identical across thread counts and
+//! dispatch targets.
 
 use alloc::vec;
 use alloc::vec::Vec;
-use core::ops::{Add, Mul, Sub};
+use core::ops::{Add, Mul, Neg, Sub};
 
 #[cfg(feature = "std")]
 use super::PARALLEL_MIN;
-use super::kernel::{GENERIC, Kernel, dispatch};
+use super::kernel::{Isa, Kernel, check_isa, run};
+use super::masked::{MAX_OFFSETS, MaskedPlan};
 use super::{CHUNK, Parallelism, PhaseModel};
 use crate::error::{FormationError, Result, positive};
-use crate::math::{BLOCK, sincos};
+use crate::math::sincos;
 
 /// The arithmetic of the RK4 stage sines and cosines (see
 /// [`super::simulate_with`]).
@@ -64,16 +70,15 @@ pub enum Precision {
     F32,
 }
 
-/// Instruction set of the [`AngleAdditionRk4`] kernels, for measurements.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub enum Isa {
-    /// The best of the CPU (pulp's runtime dispatch). The default.
-    #[default]
-    Best,
-    /// x86-64-v3 (AVX2, FMA) even on an AVX-512 CPU: measures the AVX2
-    /// path on an AVX-512 machine. Same bits as [`Isa::Best`].
-    X86V3,
-}
+/// Nodes per block of the fast kernel: a block in which any |delta|
+/// exceeds [`DELTA_MAX`] takes the full sine/cosine. It divides the
+/// parallel chunk, so the blocks are the same in serial and rayon runs.
+/// (2048 rather than the exact kernel's 256: a block boundary splits a
+/// region into two loops, each with its own set-up and scalar remainder;
+/// 2048 cut the instructions per oscillator-step on the benchmark's
+/// diamond from 101.3 to 92.2 in f64, 73.1 to 61.6 in f32.)
+pub const FAST_BLOCK: usize = 2048;
+const _: () = assert!(CHUNK.is_multiple_of(FAST_BLOCK));
 
 /// Largest |delta| of the Taylor polynomials of the angle addition
 /// (beyond it a block's stage falls back to the full sine/cosine).
@@ -88,14 +93,23 @@ pub(super) trait Real:
     + Add<Output = Self>
     + Sub<Output = Self>
     + Mul<Output = Self>
+    + Neg<Output = Self>
     + core::fmt::Debug
     + 'static
 {
     const ZERO: Self;
+    /// Every bit set: `x.and(ALL) == x` bit for bit.
+    const ALL: Self;
     fn of(x: f64) -> Self;
+    /// Bitwise and: `x.and(ALL)` is x, `x.and(ZERO)` is +0.0 (also for a
+    /// NaN or an infinite x).
+    fn and(self, w: Self) -> Self;
     fn to_f64(self) -> f64;
+    /// `self * b + c` rounded once (an FMA instruction on x86-64-v3 and
+    /// v4, libm's correctly rounded `fma` elsewhere: the same bits).
+    fn fma(self, b: Self, c: Self) -> Self;
     /// (sin d, cos d) for |d| <= [`DELTA_MAX`] by Taylor polynomials (in
-    /// z = d^2, Horner, plain multiplies and adds), truncated where the
+    /// z = d^2, Horner with fused multiply-adds), truncated where the
     /// next term is below half an ulp: f64 to d^9 / d^10 (the next terms
     /// at d = 1/8: 2.2e-18 relative to sin d, 2.6e-20), f32 to d^5 / d^4
     /// (7.5e-10 and 5.3e-9, against the f32 half ulp 6e-8).
@@ -104,13 +118,29 @@ pub(super) trait Real:
 
 impl Real for f64 {
     const ZERO: Self = 0.0;
+    const ALL: Self = f64::from_bits(u64::MAX);
     #[inline(always)]
     fn of(x: f64) -> Self {
         x
     }
     #[inline(always)]
+    fn and(self, w: Self) -> Self {
+        f64::from_bits(self.to_bits() & w.to_bits())
+    }
+    #[inline(always)]
     fn to_f64(self) -> f64 {
         self
+    }
+    #[inline(always)]
+    fn fma(self, b: Self, c: Self) -> Self {
+        #[cfg(feature = "std")]
+        {
+            self.mul_add(b, c)
+        }
+        #[cfg(not(feature = "std"))]
+        {
+            libm::fma(self, b, c)
+        }
     }
     #[inline(always)]
     fn sincos_small(d: f64) -> (f64, f64) {
@@ -124,21 +154,37 @@ impl Real for f64 {
         const C8: f64 = 1.0 / 40_320.0;
         const C10: f64 = -1.0 / 3_628_800.0;
         let z = d * d;
-        let s = d + d * z * (S3 + z * (S5 + z * (S7 + z * S9)));
-        let c = 1.0 + z * (C2 + z * (C4 + z * (C6 + z * (C8 + z * C10))));
-        (s, c)
+        let ps = z.fma(z.fma(z.fma(S9, S7), S5), S3);
+        let pc = z.fma(z.fma(z.fma(z.fma(C10, C8), C6), C4), C2);
+        ((d * z).fma(ps, d), z.fma(pc, 1.0))
     }
 }
 
 impl Real for f32 {
     const ZERO: Self = 0.0;
+    const ALL: Self = f32::from_bits(u32::MAX);
     #[inline(always)]
     fn of(x: f64) -> Self {
         x as f32
     }
     #[inline(always)]
+    fn and(self, w: Self) -> Self {
+        f32::from_bits(self.to_bits() & w.to_bits())
+    }
+    #[inline(always)]
     fn to_f64(self) -> f64 {
         f64::from(self)
+    }
+    #[inline(always)]
+    fn fma(self, b: Self, c: Self) -> Self {
+        #[cfg(feature = "std")]
+        {
+            self.mul_add(b, c)
+        }
+        #[cfg(not(feature = "std"))]
+        {
+            libm::fmaf(self, b, c)
+        }
     }
     #[inline(always)]
     fn sincos_small(d: f32) -> (f32, f32) {
@@ -147,7 +193,7 @@ impl Real for f32 {
         const C2: f32 = -0.5;
         const C4: f32 = 1.0 / 24.0;
         let z = d * d;
-        (d + d * z * (S3 + z * S5), 1.0 + z * (C2 + z * C4))
+        ((d * z).fma(z.fma(S5, S3), d), z.fma(z.fma(C4, C2), 1.0))
     }
 }
 
@@ -176,17 +222,44 @@ pub(super) struct Work<T> {
     b: Tabs<T>,
     /// k1 + 2 k2 + 2 k3 of the coupling parts of the velocities.
     acc: Vec<T>,
+    /// The masked regions' term masks as lane masks: `wts[k][i]` is
+    /// [`Real::ALL`] if node i has its region's k-th neighbour, else +0.0
+    /// (filled for the nodes of masked regions only; empty if none).
+    wts: [Vec<T>; MAX_OFFSETS],
 }
 
 impl<T: Real> Work<T> {
-    fn new(n: usize) -> Self {
+    fn new(n: usize, plan: &MaskedPlan) -> Self {
         Self {
             base: Tabs::new(n),
             a: Tabs::new(n),
             b: Tabs::new(n),
             acc: vec![T::ZERO; n],
+            wts: lane_masks(plan),
         }
     }
+}
+
+/// [`Work::wts`] of a masked plan.
+fn lane_masks<T: Real>(plan: &MaskedPlan) -> [Vec<T>; MAX_OFFSETS] {
+    let masked = plan.regions.iter().filter(|r| !r.full);
+    let m = masked.clone().map(|r| usize::from(r.m)).max().unwrap_or(0);
+    let n = plan.masks.len();
+    core::array::from_fn(|k| {
+        if k >= m {
+            return Vec::new();
+        }
+        let mut w = vec![T::ZERO; n];
+        for r in masked.clone() {
+            let span = r.start as usize..r.end as usize;
+            for (wi, &bits) in w[span.clone()].iter_mut().zip(&plan.masks[span]) {
+                if bits & (1 << k) != 0 {
+                    *wi = T::ALL;
+                }
+            }
+        }
+        w
+    })
 }
 
 #[derive(Debug, Clone)]
@@ -202,6 +275,8 @@ enum Workspace {
 pub struct AngleAdditionRk4 {
     theta: Vec<f64>,
     work: Workspace,
+    /// The model's masked plan the lane masks of `work` were built from.
+    plan: MaskedPlan,
     resync_steps: u32,
     /// Steps since the last re-synchronisation (0: resync before the next).
     since: u32,
@@ -225,9 +300,10 @@ impl AngleAdditionRk4 {
         Ok(Self {
             theta: theta0.to_vec(),
             work: match precision {
-                Precision::F64 => Workspace::F64(Work::new(n)),
-                Precision::F32 => Workspace::F32(Work::new(n)),
+                Precision::F64 => Workspace::F64(Work::new(n, &model.masked)),
+                Precision::F32 => Workspace::F32(Work::new(n, &model.masked)),
             },
+            plan: model.masked.clone(),
             resync_steps,
             since: 0,
             par,
@@ -252,12 +328,7 @@ impl AngleAdditionRk4 {
     /// the AVX2 path on an AVX-512 CPU). A [`FormationError::Parameter`]
     /// when the CPU (or the build: no `std`, not x86-64) lacks it.
     pub fn set_isa(&mut self, isa: Isa) -> Result<()> {
-        if isa == Isa::X86V3 && !v3_available() {
-            return Err(FormationError::Parameter {
-                name: "isa",
-                reason: "x86-64-v3 (AVX2, FMA) is not available on this CPU or build",
-            });
-        }
+        check_isa(isa)?;
         self.isa = isa;
         Ok(())
     }
@@ -277,6 +348,15 @@ impl AngleAdditionRk4 {
     }
 
     pub(super) fn step_unchecked(&mut self, model: &PhaseModel, h: f64) {
+        // Another model of the same size (a byte comparison, ~n / 32
+        // cycles): rebuild the lane masks for its graph.
+        if model.masked != self.plan {
+            self.plan = model.masked.clone();
+            match &mut self.work {
+                Workspace::F64(w) => w.wts = lane_masks(&self.plan),
+                Workspace::F32(w) => w.wts = lane_masks(&self.plan),
+            }
+        }
         let resync = self.since == 0;
         self.since = (self.since + 1) % self.resync_steps;
         let (par, isa) = (self.par, self.isa);
@@ -296,31 +376,6 @@ pub(super) fn check_resync(resync_steps: u32) -> Result<()> {
         });
     }
     Ok(())
-}
-
-fn v3_available() -> bool {
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    {
-        pulp::x86::V3::try_new().is_some()
-    }
-    #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
-    {
-        false
-    }
-}
-
-/// Runs a kernel on the chosen instruction set.
-#[inline(always)]
-fn run<K: Kernel>(isa: Isa, k: K) {
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    if isa == Isa::X86V3
-        && let Some(v3) = pulp::x86::V3::try_new()
-    {
-        pulp::Simd::vectorize(v3, super::kernel::Dispatch(k));
-        return;
-    }
-    let _ = isa;
-    dispatch(k);
 }
 
 /// `base = (sin y, cos y)` with the full sine/cosine.
@@ -369,7 +424,7 @@ fn step_work<T: Real>(
     let g = Graph2 {
         offsets,
         nbrs,
-        regions: &model.plan.regions,
+        regions: &model.masked.regions,
         omega: model.law.omega(),
         gamma: model.law.gamma(),
     };
@@ -378,6 +433,7 @@ fn step_work<T: Real>(
         ($s:literal, $read:expr, $write:expr) => {{
             let read = (&$read.sin[..], &$read.cos[..]);
             let base = (&w.base.sin[..], &w.base.cos[..]);
+            let wts = &w.wts;
             let (sin, cos) = (&mut $write.sin[..], &mut $write.cos[..]);
             for_chunks!(par, n, (theta, acc, sin, cos), |c, (y, acc, sin, cos)| {
                 run(
@@ -386,6 +442,7 @@ fn step_work<T: Real>(
                         g,
                         read,
                         base,
+                        wts,
                         h,
                         base_i: c * CHUNK,
                         y,
@@ -410,7 +467,7 @@ fn step_work<T: Real>(
 struct Graph2<'a> {
     offsets: &'a [u32],
     nbrs: &'a [u32],
-    regions: &'a [super::kernel::Region],
+    regions: &'a [super::masked::MaskedRegion],
     omega: f64,
     gamma: f64,
 }
@@ -424,6 +481,8 @@ struct FastChunk<'a, T, const S: usize> {
     read: (&'a [T], &'a [T]),
     /// The carried (sin y, cos y), all nodes.
     base: (&'a [T], &'a [T]),
+    /// The lane masks of the masked regions ([`Work::wts`]), all nodes.
+    wts: &'a [Vec<T>; MAX_OFFSETS],
     h: f64,
     base_i: usize,
     y: &'a mut [f64],
@@ -484,10 +543,10 @@ impl<T: Real, const S: usize> FastChunk<'_, T, S> {
         a: &mut T,
         (os, oc): (&mut T, &mut T),
     ) -> bool {
-        let u = k.gamma * (own.0 * cc - own.1 * ss);
+        let u = k.gamma * own.0.fma(cc, -(own.1 * ss));
         let d = if S < 4 {
             *a = if S == 1 { u } else { *a + (u + u) };
-            k.cho + k.ch * u
+            k.ch.fma(u, k.cho)
         } else {
             let y0 = *y;
             let y1 = y0 + (k.ho + (k.h6 * (*a + u)).to_f64());
@@ -497,8 +556,8 @@ impl<T: Real, const S: usize> FastChunk<'_, T, S> {
             T::of(y1 - y0)
         };
         let (sd, cd) = T::sincos_small(d);
-        *os = bs * cd + bc * sd;
-        *oc = bc * cd - bs * sd;
+        *os = bs.fma(cd, bc * sd);
+        *oc = bc.fma(cd, -(bs * sd));
         !((d <= k.lim) & (d >= k.neg_lim))
     }
 
@@ -509,7 +568,7 @@ impl<T: Real, const S: usize> FastChunk<'_, T, S> {
         let k = self.consts();
         let mut s = self;
         while start < len {
-            let end = (start + BLOCK).min(len);
+            let end = (start + FAST_BLOCK).min(len);
             let mut big = false;
             if s.g.regions.is_empty() {
                 big |= s.rows(&k, start, end);
@@ -523,13 +582,16 @@ impl<T: Real, const S: usize> FastChunk<'_, T, S> {
                         break;
                     }
                     let (a, b) = (a - s.base_i, b - s.base_i);
-                    big |= match r.m {
-                        0 => s.fused::<0>(&k, &r.d, a, b),
-                        1 => s.fused::<1>(&k, &r.d, a, b),
-                        2 => s.fused::<2>(&k, &r.d, a, b),
-                        3 => s.fused::<3>(&k, &r.d, a, b),
-                        4 => s.fused::<4>(&k, &r.d, a, b),
-                        GENERIC => s.rows(&k, a, b),
+                    big |= match (r.m, r.full) {
+                        (0, _) => s.fused::<0, false>(&k, &r.d, a, b),
+                        (1, true) => s.fused::<1, false>(&k, &r.d, a, b),
+                        (1, false) => s.fused::<1, true>(&k, &r.d, a, b),
+                        (2, true) => s.fused::<2, false>(&k, &r.d, a, b),
+                        (2, false) => s.fused::<2, true>(&k, &r.d, a, b),
+                        (3, true) => s.fused::<3, false>(&k, &r.d, a, b),
+                        (3, false) => s.fused::<3, true>(&k, &r.d, a, b),
+                        (4, true) => s.fused::<4, false>(&k, &r.d, a, b),
+                        (4, false) => s.fused::<4, true>(&k, &r.d, a, b),
                         _ => s.rows(&k, a, b),
                     };
                 }
@@ -605,10 +667,12 @@ impl<T: Real, const S: usize> FastChunk<'_, T, S> {
         big
     }
 
-    /// Nodes `from..to` (chunk-local) with `K` neighbours at the offsets
-    /// `d[..K]`, their sines and cosines read contiguously.
+    /// Nodes `from..to` (chunk-local) of a masked region with the `K`
+    /// offsets `d[..K]`, their sines and cosines read contiguously; with
+    /// `MASKED` a node's k-th term counts only if bit k of its mask is set
+    /// (else every node has all `K`).
     #[inline(always)]
-    fn fused<const K: usize>(
+    fn fused<const K: usize, const MASKED: bool>(
         &mut self,
         k: &Consts<T>,
         d: &[i32; 4],
@@ -631,12 +695,27 @@ impl<T: Real, const S: usize> FastChunk<'_, T, S> {
         let ab = &mut self.acc[from..to];
         let ob = &mut self.sin[from..to];
         let oc = &mut self.cos[from..to];
+        let wk: [&[T]; K] = core::array::from_fn(|k| {
+            if MASKED {
+                &self.wts[k][i0..i0 + m]
+            } else {
+                &[]
+            }
+        });
         let mut big = false;
         for l in 0..m {
             let (mut ss, mut cc) = (T::ZERO, T::ZERO);
             for kk in 0..K {
-                ss = ss + ns[kk][l];
-                cc = cc + nc[kk][l];
+                if MASKED {
+                    // A masked term is +0.0, and adding +0.0 to a sum that
+                    // started at +0.0 changes no bit: the row's sum without
+                    // that neighbour (row order is ascending d).
+                    ss = ss + ns[kk][l].and(wk[kk][l]);
+                    cc = cc + nc[kk][l].and(wk[kk][l]);
+                } else {
+                    ss = ss + ns[kk][l];
+                    cc = cc + nc[kk][l];
+                }
             }
             big |= Self::node(
                 k,
@@ -655,6 +734,7 @@ impl<T: Real, const S: usize> FastChunk<'_, T, S> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::masked::MaskedPlan;
     use super::*;
     use crate::analysis::max_antiphase_error;
     use crate::dynamics::{Integrator, Rk4, SimOptions, simulate, simulate_with};
@@ -854,6 +934,66 @@ mod tests {
                         .all(|(a, b)| a.to_bits() == b.to_bits())
                 );
             }
+        }
+    }
+
+    /// The masked regions (one loop over nearly the whole diamond, the
+    /// column ends' missing terms masked) give the bits of the row-by-row
+    /// path (the same model without a masked plan), f64 and f32, at dt
+    /// 0.01 and at a dt where every block falls back.
+    #[test]
+    fn masked_regions_equal_the_rows_bitwise() {
+        for g in [diamond(100, 99), diamond(7, 30), irregular(1500)] {
+            let m = PhaseModel::new(g, 4.69, 1.0).unwrap();
+            assert!(!m.masked.regions.is_empty());
+            let mut rows = m.clone();
+            rows.masked = MaskedPlan::default();
+            let th0 = rng::initial_phases(5, 0, m.len());
+            for p in [Precision::F64, Precision::F32] {
+                for dt in [0.01, 0.05] {
+                    let a = fast(&m, &th0, 30, dt, 16, p, Parallelism::Serial);
+                    let b = fast(&rows, &th0, 30, dt, 16, p, Parallelism::Serial);
+                    assert!(
+                        a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                        "{p:?} dt {dt} n {}",
+                        m.len()
+                    );
+                }
+            }
+        }
+    }
+
+    /// A kernel built for one model and stepped on another of the same
+    /// size rebuilds its masks: the result is that of a kernel built for
+    /// the second model.
+    #[test]
+    fn another_model_of_the_same_size_is_followed() {
+        let a = PhaseModel::new(diamond(10, 30), 4.69, 1.0).unwrap();
+        let lists: Vec<Vec<usize>> = (0..a.len())
+            .map(|i| {
+                if i % 3 == 0 {
+                    vec![]
+                } else {
+                    vec![(i + 7) % a.len()]
+                }
+            })
+            .collect();
+        let b = PhaseModel::new(Graph::from_neighbour_lists(&lists).unwrap(), 4.69, 1.0).unwrap();
+        assert_eq!(a.len(), b.len());
+        assert_ne!(a.masked, b.masked);
+        let th0 = rng::initial_phases(6, 0, a.len());
+        for p in [Precision::F64, Precision::F32] {
+            let mut f = AngleAdditionRk4::new(&a, &th0, 8, p, Parallelism::Serial).unwrap();
+            for _ in 0..20 {
+                f.step(&b, 0.01).unwrap();
+            }
+            let reference = fast(&b, &th0, 20, 0.01, 8, p, Parallelism::Serial);
+            assert!(
+                f.phases()
+                    .iter()
+                    .zip(&reference)
+                    .all(|(x, y)| x.to_bits() == y.to_bits())
+            );
         }
     }
 

@@ -43,6 +43,48 @@ pub(super) fn dispatch<K: Kernel>(k: K) {
     k.run();
 }
 
+/// Instruction set of the RK4 kernels ([`super::Rk4::set_isa`],
+/// [`super::AngleAdditionRk4::set_isa`]), for measurements.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Isa {
+    /// The best of the CPU (pulp's runtime dispatch). The default.
+    #[default]
+    Best,
+    /// x86-64-v3 (AVX2, FMA) even on an AVX-512 CPU: measures the AVX2
+    /// path on an AVX-512 machine. Same bits as [`Isa::Best`].
+    X86V3,
+}
+
+/// `Ok` if the CPU and the build have `isa`, else a
+/// [`crate::error::FormationError::Parameter`].
+pub(super) fn check_isa(isa: Isa) -> crate::error::Result<()> {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    let v3 = pulp::x86::V3::try_new().is_some();
+    #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+    let v3 = false;
+    if isa == Isa::X86V3 && !v3 {
+        return Err(crate::error::FormationError::Parameter {
+            name: "isa",
+            reason: "x86-64-v3 (AVX2, FMA) is not available on this CPU or build",
+        });
+    }
+    Ok(())
+}
+
+/// Runs a kernel on the chosen instruction set ([`Isa::Best`]: [`dispatch`]).
+#[inline(always)]
+pub(super) fn run<K: Kernel>(isa: Isa, k: K) {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    if isa == Isa::X86V3
+        && let Some(v3) = pulp::x86::V3::try_new()
+    {
+        pulp::Simd::vectorize(v3, Dispatch(k));
+        return;
+    }
+    let _ = isa;
+    dispatch(k);
+}
+
 /// The sine and cosine of every phase, as two arrays (structure of arrays,
 /// so that both the contiguous and the gathered neighbour reads are plain
 /// vector loads). Their length is the smallest power of two above n, and
@@ -87,11 +129,16 @@ impl Kernel for SincosChunk<'_> {
 
 /// `tables = (sin x, cos x)` for the first `x.len()` entries.
 pub(super) fn sincos_pass(x: &[f64], tables: &mut Tables, par: Parallelism) {
+    sincos_pass_on(Isa::Best, x, tables, par);
+}
+
+/// [`sincos_pass`] on the instruction set `isa`.
+pub(super) fn sincos_pass_on(isa: Isa, x: &[f64], tables: &mut Tables, par: Parallelism) {
     let n = x.len();
     let (sin, cos) = (&mut tables.sin[..n], &mut tables.cos[..n]);
     for_chunks!(par, n, (sin, cos), |c, (sin, cos)| {
         let xs = &x[c * CHUNK..c * CHUNK + sin.len()];
-        dispatch(SincosChunk { x: xs, sin, cos });
+        run(isa, SincosChunk { x: xs, sin, cos });
     });
 }
 

@@ -57,6 +57,8 @@ pub struct PhaseModel {
     law: PhaseLaw,
     /// The neighbour gather plan of the padded rows (empty without them).
     plan: GatherPlan,
+    /// The fast kernel's masked regions (empty for rows wider than 4).
+    masked: MaskedPlan,
 }
 
 impl PhaseModel {
@@ -68,7 +70,14 @@ impl PhaseModel {
             Some((width, rows)) if graph.len() >= PLAN_MIN => gather_plan(width, rows, graph.len()),
             _ => GatherPlan::default(),
         };
-        Ok(Self { graph, law, plan })
+        let (offsets, nbrs) = graph.csr();
+        let masked = masked_plan(offsets, nbrs);
+        Ok(Self {
+            graph,
+            law,
+            plan,
+            masked,
+        })
     }
 
     /// The neighbour graph.
@@ -173,11 +182,14 @@ macro_rules! for_chunks {
 mod dopri;
 mod fast;
 mod kernel;
+mod masked;
 mod rk4;
 
 pub use dopri::{DopriOptions, DopriStats, DormandPrince};
-pub use fast::{AngleAdditionRk4, Arithmetic, DELTA_MAX, Isa, Precision};
+pub use fast::{AngleAdditionRk4, Arithmetic, DELTA_MAX, FAST_BLOCK, Precision};
+pub use kernel::Isa;
 use kernel::{GatherPlan, PLAN_MIN, Tables, derivative_pass, gather_plan, sincos_pass};
+use masked::{MaskedPlan, masked_plan};
 pub use rk4::Rk4;
 
 /// The integrator of [`simulate`].

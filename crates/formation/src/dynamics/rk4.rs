@@ -19,6 +19,7 @@ pub struct Rk4 {
     tab_b: Tables,
     acc: Vec<f64>,
     par: Parallelism,
+    isa: Isa,
 }
 
 impl Rk4 {
@@ -29,7 +30,18 @@ impl Rk4 {
             tab_b: Tables::new(n),
             acc: vec![0.0; n],
             par,
+            isa: Isa::Best,
         }
+    }
+
+    /// Chooses the instruction set (for measurements: [`Isa::X86V3`] runs
+    /// the AVX2 path on an AVX-512 CPU; the same bits on every set). A
+    /// [`FormationError::Parameter`] when the CPU (or the build: no `std`,
+    /// not x86-64) lacks it.
+    pub fn set_isa(&mut self, isa: Isa) -> Result<()> {
+        check_isa(isa)?;
+        self.isa = isa;
+        Ok(())
     }
 
     /// The parallelism of the passes.
@@ -58,10 +70,10 @@ impl Rk4 {
     }
 
     pub(super) fn step_unchecked(&mut self, model: &PhaseModel, theta: &mut [f64], h: f64) {
-        let par = self.par;
+        let (par, isa) = (self.par, self.isa);
         let n = theta.len();
         let rhs = Rhs::of(model);
-        sincos_pass(theta, &mut self.tab_a, par);
+        sincos_pass_on(isa, theta, &mut self.tab_a, par);
         let acc = &mut self.acc;
         macro_rules! stage {
             ($s:literal, $read:expr, $write:expr) => {{
@@ -70,16 +82,19 @@ impl Rk4 {
                 let write: &mut Tables = $write;
                 let (sin, cos) = (&mut write.sin[..n], &mut write.cos[..n]);
                 for_chunks!(par, n, (theta, acc, sin, cos), |c, (y, acc, sin, cos)| {
-                    dispatch(Rk4Chunk::<$s> {
-                        rhs,
-                        tables,
-                        h,
-                        base: c * CHUNK,
-                        y,
-                        acc,
-                        sin,
-                        cos,
-                    });
+                    run(
+                        isa,
+                        Rk4Chunk::<$s> {
+                            rhs,
+                            tables,
+                            h,
+                            base: c * CHUNK,
+                            y,
+                            acc,
+                            sin,
+                            cos,
+                        },
+                    );
                 });
             }};
         }
@@ -88,5 +103,42 @@ impl Rk4 {
         stage!(3, &self.tab_a, &mut self.tab_b);
         // Stage 4 writes no sine/cosine; tab_a is passed as an unused buffer.
         stage!(4, &self.tab_b, &mut self.tab_a);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formation::Formation;
+    use crate::rng;
+
+    /// The exact kernel forced to AVX2 gives the dispatched kernel's bits
+    /// (on a CPU with AVX2; elsewhere `set_isa` is a typed error).
+    #[test]
+    fn forced_avx2_gives_the_same_bits() {
+        let lengths: Vec<usize> = (0..30).map(|c| 40 + (c % 2)).collect();
+        let g = Formation::diamond(&lengths).unwrap().graph();
+        let m = PhaseModel::new(g, 4.69, 1.0).unwrap();
+        let th0 = rng::initial_phases(4, 0, m.len());
+        let run = |isa: Isa| -> Option<Vec<f64>> {
+            let mut rk = Rk4::new(m.len(), Parallelism::Serial);
+            if rk.set_isa(isa).is_err() {
+                assert_eq!(isa, Isa::X86V3);
+                return None;
+            }
+            let mut th = th0.clone();
+            for _ in 0..20 {
+                rk.step(&m, &mut th, 0.01).unwrap();
+            }
+            Some(th)
+        };
+        let best = run(Isa::Best).unwrap();
+        if let Some(v3) = run(Isa::X86V3) {
+            assert!(
+                best.iter()
+                    .zip(&v3)
+                    .all(|(a, b)| a.to_bits() == b.to_bits())
+            );
+        }
     }
 }
