@@ -242,24 +242,7 @@ impl<T: Real> Work<T> {
 
 /// [`Work::wts`] of a masked plan.
 fn lane_masks<T: Real>(plan: &MaskedPlan) -> [Vec<T>; MAX_OFFSETS] {
-    let masked = plan.regions.iter().filter(|r| !r.full);
-    let m = masked.clone().map(|r| usize::from(r.m)).max().unwrap_or(0);
-    let n = plan.masks.len();
-    core::array::from_fn(|k| {
-        if k >= m {
-            return Vec::new();
-        }
-        let mut w = vec![T::ZERO; n];
-        for r in masked.clone() {
-            let span = r.start as usize..r.end as usize;
-            for (wi, &bits) in w[span.clone()].iter_mut().zip(&plan.masks[span]) {
-                if bits & (1 << k) != 0 {
-                    *wi = T::ALL;
-                }
-            }
-        }
-        w
-    })
+    super::masked::lane_masks(plan, T::ZERO, T::ALL)
 }
 
 #[derive(Debug, Clone)]

@@ -85,6 +85,8 @@ pub(super) fn run<K: Kernel>(isa: Isa, k: K) {
     dispatch(k);
 }
 
+use super::masked::{MAX_OFFSETS, MaskedRegion};
+
 /// The sine and cosine of every phase, as two arrays (structure of arrays,
 /// so that both the contiguous and the gathered neighbour reads are plain
 /// vector loads). Their length is the smallest power of two above n, and
@@ -180,69 +182,6 @@ pub(super) struct GatherPlan {
     pub(super) segments: Vec<Segment>,
     /// Column k's segments are `segments[first[k]..first[k + 1]]`.
     pub(super) first: Vec<usize>,
-    /// The nodes 0..n in runs of one read pattern across all columns,
-    /// for the fused RK4 stage ([`Rk4Chunk`]).
-    pub(super) regions: Vec<Region>,
-}
-
-/// A run of nodes `start..end` whose padded rows all have the same shape:
-/// `m` real neighbours at the offsets `d[..m]` (node i reads i + d[k] in
-/// column k), then padding. `m == GENERIC` marks nodes read along the
-/// column segments instead (gathered reads, or padding before a real
-/// entry).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(super) struct Region {
-    pub(super) start: u32,
-    pub(super) end: u32,
-    pub(super) m: u8,
-    pub(super) d: [i32; 4],
-}
-
-/// [`Region::m`] of nodes that take the column-by-column path.
-pub(super) const GENERIC: u8 = u8::MAX;
-
-/// The [`Region`]s of padded rows of width `width <= 4` over n nodes: runs
-/// of at least [`MIN_RUN`] nodes with one pattern, the rest merged into
-/// `GENERIC` runs.
-pub(super) fn regions(width: usize, rows: &[u32], n: usize) -> Vec<Region> {
-    debug_assert!(width <= 4);
-    let pattern = |i: usize| -> (u8, [i32; 4]) {
-        let row = &rows[i * width..(i + 1) * width];
-        let m = row.iter().take_while(|&&j| (j as usize) < n).count();
-        if row[m..].iter().any(|&j| (j as usize) < n) {
-            return (GENERIC, [0; 4]);
-        }
-        let mut d = [0i32; 4];
-        for (dk, &j) in d.iter_mut().zip(&row[..m]) {
-            *dk = (j as i64 - i as i64) as i32;
-        }
-        (m as u8, d)
-    };
-    let mut out: Vec<Region> = Vec::new();
-    let mut i = 0;
-    while i < n {
-        let p = pattern(i);
-        let mut e = i + 1;
-        while e < n && pattern(e) == p {
-            e += 1;
-        }
-        let (m, d) = if e - i < MIN_RUN {
-            (GENERIC, [0; 4])
-        } else {
-            p
-        };
-        match out.last_mut() {
-            Some(last) if m == GENERIC && last.m == GENERIC => last.end = e as u32,
-            _ => out.push(Region {
-                start: i as u32,
-                end: e as u32,
-                m,
-                d,
-            }),
-        }
-        i = e;
-    }
-    out
 }
 
 /// Builds the [`GatherPlan`] of padded rows of width `width` over n nodes
@@ -251,7 +190,6 @@ pub(super) fn gather_plan(width: usize, rows: &[u32], n: usize) -> GatherPlan {
     let mut plan = GatherPlan {
         segments: Vec::new(),
         first: vec![0],
-        regions: regions(width, rows, n),
     };
     for k in 0..width {
         // How node i's k-th entry would be read on its own.
@@ -338,6 +276,8 @@ pub(super) struct Rhs<'a> {
     pub(super) nbrs: &'a [u32],
     pub(super) ell: Option<(usize, &'a [u32])>,
     pub(super) plan: &'a GatherPlan,
+    /// The model's masked regions ([`super::masked`]), for the RK4 stage.
+    pub(super) masked: &'a [MaskedRegion],
     pub(super) omega: f64,
     pub(super) gamma: f64,
 }
@@ -351,6 +291,7 @@ impl<'a> Rhs<'a> {
             // The padded rows are used along a plan; without one, CSR.
             ell: model.graph.ell().filter(|_| !model.plan.first.is_empty()),
             plan: &model.plan,
+            masked: &model.masked.regions,
             omega: model.law.omega(),
             gamma: model.law.gamma(),
         }
@@ -521,6 +462,9 @@ pub(super) fn derivative_pass(
 pub(super) struct Rk4Chunk<'a, const S: usize> {
     pub(super) rhs: Rhs<'a>,
     pub(super) tables: (&'a [f64], &'a [f64]),
+    /// The lane masks of the masked regions (all nodes; see
+    /// [`super::masked::lane_masks`]).
+    pub(super) wts: &'a [Vec<f64>; MAX_OFFSETS],
     pub(super) h: f64,
     pub(super) base: usize,
     pub(super) y: &'a mut [f64],
@@ -541,41 +485,44 @@ impl<const S: usize> Kernel for Rk4Chunk<'_, S> {
 }
 
 impl<const S: usize> Rk4Chunk<'_, S> {
-    /// The stage in blocks of `M` nodes. With the plan's [`Region`]s, each
-    /// block's velocities and RK4 bookkeeping go region by region (one
-    /// fused loop per run of a read pattern, the rows one by one or the
-    /// column segments elsewhere), then one sine/cosine pass over the
-    /// block; without them, column by column.
+    /// The stage in blocks of `M` nodes. With the model's masked regions
+    /// ([`super::masked`]), each block's velocities and RK4 bookkeeping go
+    /// region by region (one fused loop per region, the missing terms
+    /// masked), then one sine/cosine pass over the block; without them
+    /// (rows wider than 4), column by column.
     #[inline(always)]
     pub(super) fn run_with<const M: usize>(mut self) {
         let mut w = Scratch::<M>::new();
         let len = self.y.len();
-        let regions = self.rhs.plan.regions.as_slice();
+        let masked = self.rhs.masked;
         let mut start = 0;
         while start < len {
             let end = (start + M).min(len);
-            if regions.is_empty() {
-                self.columns(&mut w, start, start, end);
-            } else {
-                let (lo, hi) = (self.base + start, self.base + end);
-                let from = regions.partition_point(|r| r.end as usize <= lo);
-                for r in &regions[from..] {
+            let (lo, hi) = (self.base + start, self.base + end);
+            if !masked.is_empty() {
+                let from = masked.partition_point(|r| r.end as usize <= lo);
+                for r in &masked[from..] {
                     let a = (r.start as usize).max(lo);
                     let b = (r.end as usize).min(hi);
                     if a >= b {
                         break;
                     }
                     let (a, b) = (a - self.base, b - self.base);
-                    match r.m {
-                        0 => self.fused::<0, M>(&mut w, &r.d, start, a, b),
-                        1 => self.fused::<1, M>(&mut w, &r.d, start, a, b),
-                        2 => self.fused::<2, M>(&mut w, &r.d, start, a, b),
-                        3 => self.fused::<3, M>(&mut w, &r.d, start, a, b),
-                        4 => self.fused::<4, M>(&mut w, &r.d, start, a, b),
-                        _ if b - a >= SMALL => self.columns(&mut w, start, a, b),
+                    match (r.m, r.full) {
+                        (0, _) => self.fused::<0, M, false>(&mut w, &r.d, start, a, b),
+                        (1, true) => self.fused::<1, M, false>(&mut w, &r.d, start, a, b),
+                        (1, false) => self.fused::<1, M, true>(&mut w, &r.d, start, a, b),
+                        (2, true) => self.fused::<2, M, false>(&mut w, &r.d, start, a, b),
+                        (2, false) => self.fused::<2, M, true>(&mut w, &r.d, start, a, b),
+                        (3, true) => self.fused::<3, M, false>(&mut w, &r.d, start, a, b),
+                        (3, false) => self.fused::<3, M, true>(&mut w, &r.d, start, a, b),
+                        (4, true) => self.fused::<4, M, false>(&mut w, &r.d, start, a, b),
+                        (4, false) => self.fused::<4, M, true>(&mut w, &r.d, start, a, b),
                         _ => self.rows(&mut w, start, a, b),
                     }
                 }
+            } else {
+                self.columns(&mut w, start, start, end);
             }
             if S < 4 {
                 sincos_block(
@@ -654,9 +601,12 @@ impl<const S: usize> Rk4Chunk<'_, S> {
     /// neighbour sums, velocity and bookkeeping in one loop, the
     /// neighbours' sines and cosines read contiguously. The same
     /// operations in the same order as the column path (sums from +0.0 in
-    /// row order, [`velocity_from_sums`]), so the same bits.
+    /// row order, [`velocity_from_sums`]), so the same bits. With
+    /// `MASKED` (a masked region, [`super::masked`]) node i's k-th term is
+    /// and-ed with its lane mask: a missing term is +0.0, which leaves a
+    /// sum that started at +0.0 unchanged, bit for bit.
     #[inline(always)]
-    fn fused<const K: usize, const M: usize>(
+    fn fused<const K: usize, const M: usize, const MASKED: bool>(
         &mut self,
         w: &mut Scratch<M>,
         d: &[i32; 4],
@@ -677,15 +627,29 @@ impl<const S: usize> Rk4Chunk<'_, S> {
         let yb = &mut self.y[from..to];
         let ab = &mut self.acc[from..to];
         let xb = &mut w.x[from - block..to - block];
+        let wk: [&[f64]; K] = core::array::from_fn(|k| {
+            if MASKED {
+                &self.wts[k][i0..i0 + m]
+            } else {
+                &[]
+            }
+        });
+        let term = |t: &[&[f64]; K], k: usize, l: usize| -> f64 {
+            if MASKED {
+                f64::from_bits(t[k][l].to_bits() & wk[k][l].to_bits())
+            } else {
+                t[k][l]
+            }
+        };
         for l in 0..m {
             let (mut ss, mut cc) = (0.0, 0.0);
             if K > 0 {
-                ss = 0.0 + ns[0][l];
-                cc = 0.0 + nc[0][l];
+                ss = 0.0 + term(&ns, 0, l);
+                cc = 0.0 + term(&nc, 0, l);
             }
             for k in 1..K {
-                ss += ns[k][l];
-                cc += nc[k][l];
+                ss += term(&ns, k, l);
+                cc += term(&nc, k, l);
             }
             let kv = velocity_from_sums(omega, gamma, [own_s[l], own_c[l]], ss, cc);
             Self::book(h, &mut ab[l], &mut xb[l], &mut yb[l], kv);

@@ -158,6 +158,32 @@ pub(super) fn masked_plan(offsets: &[u32], nbrs: &[u32]) -> MaskedPlan {
     MaskedPlan { regions, masks }
 }
 
+/// The plan's term masks as lane masks of a float type: `[k][i]` is `all`
+/// (every bit set) if node i has its region's k-th neighbour, else `zero`
+/// (+0.0); filled for the nodes of masked (not `full`) regions, empty
+/// vectors for the k no masked region has (none at all without masked
+/// regions). A term is masked by a bitwise and with it.
+pub(super) fn lane_masks<T: Copy>(plan: &MaskedPlan, zero: T, all: T) -> [Vec<T>; MAX_OFFSETS] {
+    let masked = plan.regions.iter().filter(|r| !r.full);
+    let m = masked.clone().map(|r| usize::from(r.m)).max().unwrap_or(0);
+    let n = plan.masks.len();
+    core::array::from_fn(|k| {
+        if k >= m {
+            return Vec::new();
+        }
+        let mut w = vec![zero; n];
+        for r in masked.clone() {
+            let span = r.start as usize..r.end as usize;
+            for (wi, &bits) in w[span.clone()].iter_mut().zip(&plan.masks[span]) {
+                if bits & (1 << k) != 0 {
+                    *wi = all;
+                }
+            }
+        }
+        w
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -577,7 +577,7 @@ mod tests {
         for g in graphs {
             let m = PhaseModel::new(g, 4.69, 1.3).unwrap();
             let n = m.len();
-            assert!(!m.plan.regions.is_empty());
+            assert!(!m.masked.regions.is_empty());
             for h in [0.01, 1e6] {
                 let mut a = start(n);
                 a[7] = -0.0;
@@ -592,37 +592,6 @@ mod tests {
                 }
             }
         }
-    }
-
-    #[test]
-    fn regions_tile_the_nodes_with_their_read_patterns() {
-        let g = big_diamond(30, 41).graph();
-        let n = g.len();
-        let (width, rows) = g.ell().unwrap();
-        let regs = regions(width, rows, n);
-        assert_eq!(regs[0].start, 0);
-        assert_eq!(regs.last().unwrap().end as usize, n);
-        let mut fused = 0;
-        for w in regs.windows(2) {
-            assert_eq!(w[0].end, w[1].start);
-            assert!(!(w[0].m == GENERIC && w[1].m == GENERIC));
-        }
-        for r in regs.iter().filter(|r| r.m != GENERIC) {
-            let m = r.m as usize;
-            assert!((r.end - r.start) as usize >= MIN_RUN);
-            for i in r.start as usize..r.end as usize {
-                for k in 0..width {
-                    let j = rows[i * width + k] as usize;
-                    if k < m {
-                        assert_eq!(j as i64, i as i64 + i64::from(r.d[k]));
-                    } else {
-                        assert_eq!(j, n);
-                    }
-                }
-            }
-            fused += (r.end - r.start) as usize;
-        }
-        assert!(fused as f64 > 0.95 * n as f64, "{fused} of {n} nodes fused");
     }
 
     #[test]

@@ -7,12 +7,15 @@ use alloc::vec::Vec;
 #[cfg(feature = "std")]
 use super::PARALLEL_MIN;
 use super::kernel::*;
+use super::masked::{MAX_OFFSETS, MaskedPlan, lane_masks};
 use super::{CHUNK, Parallelism, PhaseModel};
 use crate::error::{FormationError, Result, positive};
 
 /// Classical RK4 for eq. (4.4) with a preallocated workspace (two
-/// sine/cosine tables and the stage accumulator, about 5 n values):
-/// [`Rk4::step`] allocates nothing.
+/// sine/cosine tables and the stage accumulator, about 5 n values, and
+/// the lane masks of the model's masked regions, up to 4 n more, built at
+/// the first step of a model): [`Rk4::step`] allocates nothing after the
+/// first step on a model.
 #[derive(Debug, Clone)]
 pub struct Rk4 {
     tab_a: Tables,
@@ -20,6 +23,10 @@ pub struct Rk4 {
     acc: Vec<f64>,
     par: Parallelism,
     isa: Isa,
+    /// The masked plan of the model last stepped, and its lane masks
+    /// (rebuilt when a step gets another model: a byte comparison).
+    plan: MaskedPlan,
+    wts: [Vec<f64>; MAX_OFFSETS],
 }
 
 impl Rk4 {
@@ -31,6 +38,8 @@ impl Rk4 {
             acc: vec![0.0; n],
             par,
             isa: Isa::Best,
+            plan: MaskedPlan::default(),
+            wts: Default::default(),
         }
     }
 
@@ -70,9 +79,14 @@ impl Rk4 {
     }
 
     pub(super) fn step_unchecked(&mut self, model: &PhaseModel, theta: &mut [f64], h: f64) {
+        if model.masked != self.plan {
+            self.plan = model.masked.clone();
+            self.wts = lane_masks(&self.plan, 0.0, f64::from_bits(u64::MAX));
+        }
         let (par, isa) = (self.par, self.isa);
         let n = theta.len();
         let rhs = Rhs::of(model);
+        let wts = &self.wts;
         sincos_pass_on(isa, theta, &mut self.tab_a, par);
         let acc = &mut self.acc;
         macro_rules! stage {
@@ -87,6 +101,7 @@ impl Rk4 {
                         Rk4Chunk::<$s> {
                             rhs,
                             tables,
+                            wts,
                             h,
                             base: c * CHUNK,
                             y,
