@@ -1,11 +1,11 @@
-//! Masked regions: the layout of the opt-in fast RK4 kernel
-//! ([`super::AngleAdditionRk4`]) over the graph of eq. (4.4).
+//! Masked regions: the layout of the RK4 kernels ([`super::Rk4`],
+//! [`super::AngleAdditionRk4`]) over the graph of eq. (4.4).
 //!
-//! The exact kernel's regions ([`super::kernel::Region`]) are runs of nodes
-//! with one neighbour pattern; on a diamond lattice every column is one,
-//! and the nodes at the column ends (which lack a same-column neighbour)
-//! are short irregular runs between them: each column costs a loop set-up,
-//! a scalar remainder and two node-by-node rows. A masked region is a run
+//! Until round 5 (docs/performance.md) both kernels walked regions of one
+//! neighbour pattern; on a diamond lattice every column was one, and the
+//! nodes at the column ends (which lack a same-column neighbour) were
+//! short irregular runs between them: each column cost a loop set-up, a
+//! scalar remainder and two node-by-node rows. A masked region is a run
 //! of nodes whose neighbour offsets are all among the region's offsets
 //! `d[..m]`; a node without the k-th one has bit k of its mask clear and
 //! the loop skips that term. On the diamond this makes the whole lattice
