@@ -5,7 +5,7 @@ __version__: str
 # Records returned by the native functions are TypedDicts: they exist for
 # type checkers only (`@type_check_only`; at run time they are plain dicts),
 # import them under `if TYPE_CHECKING:`.
-from typing import Callable, Dict, List, Mapping, Optional, Sequence, Tuple, Type, TypeVar, Union, type_check_only
+from typing import Callable, Dict, List, Literal, Mapping, Optional, Sequence, Tuple, Type, TypeVar, Union, type_check_only
 
 import numpy as np
 import numpy.typing as npt
@@ -259,6 +259,8 @@ def formation_simulate(
     sample_interval: Optional[float] = None,
     adaptive_tol: Optional[float] = None,
     parallel: bool = False,
+    arithmetic: Literal["exact", "f64", "f32"] = "exact",
+    resync_steps: Optional[int] = None,
 ) -> Tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]: ...
 def formation_random_phases(seed: int, n: int, run: int = 0) -> npt.NDArray[np.float64]: ...
 def formation_error_series(graph: PhaseGraph, phases: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...

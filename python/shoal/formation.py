@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Iterable, List, Optional, Sequence, Tuple, Union
+from typing import TYPE_CHECKING, Any, Iterable, List, Literal, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -29,6 +29,10 @@ FormationLayout = _shoal.FormationLayout
 PhaseGraph = _shoal.PhaseGraph
 
 Target = Union["_shoal.FormationLayout", "_shoal.PhaseGraph"]
+
+#: The RK4 arithmetic of :func:`simulate`: the exact kernel, or the opt-in
+#: angle-addition kernel in f64 or f32 (docs/formation.md).
+ArithmeticName = Literal["exact", "f64", "f32"]
 
 
 def diamond(lengths: Sequence[int]) -> _shoal.FormationLayout:
@@ -160,6 +164,8 @@ def simulate(
     sample_interval: Optional[float] = None,
     adaptive_tol: Optional[float] = None,
     parallel: bool = False,
+    arithmetic: ArithmeticName = "exact",
+    resync_steps: Optional[int] = None,
 ) -> Simulation:
     """Simulates eq. (4.4) with RK4 (or adaptive Dormand-Prince when
     ``adaptive_tol`` is given) from ``theta0`` (default: random phases of
@@ -167,12 +173,35 @@ def simulate(
 
     Settings left at None keep the native defaults (shoal-formation's
     ``SimOptions::default()`` and ``shoal formation``'s): seed 1, t_end
-    200 s, dt 0.01 s, omega 0, gamma 1, sample_interval 0.1 s."""
+    200 s, dt 0.01 s, omega 0, gamma 1, sample_interval 0.1 s.
+
+    ``arithmetic`` chooses the RK4 kernel, as ``shoal formation simulate
+    --arithmetic``: ``"exact"`` (default; a full sine/cosine of every stage),
+    or the opt-in angle-addition kernel ``"f64"`` / ``"f32"``
+    (docs/formation.md, "Opt-in fast RK4: angle addition"), which
+    re-synchronises with the full sine/cosine every ``resync_steps`` steps
+    (an int >= 1, default 64). ``resync_steps`` with ``"exact"``, an unknown
+    ``arithmetic``, and ``"f64"`` / ``"f32"`` with ``adaptive_tol`` (the
+    kernel is RK4 only) raise :class:`~shoal.errors.ParameterError`."""
+    if not isinstance(arithmetic, str):
+        raise ParameterError(
+            f'arithmetic must be "exact", "f64" or "f32", got {type(arithmetic).__name__}'
+        )
+    if resync_steps is not None and (
+        isinstance(resync_steps, bool) or not isinstance(resync_steps, (int, np.integer))
+    ):
+        raise ParameterError(
+            f"resync_steps must be an int >= 1, got {type(resync_steps).__name__}"
+        )
+    if resync_steps is not None and not -(2**63) <= int(resync_steps) < 2**63:
+        # Beyond the native i64 argument (the native side checks the rest).
+        raise ParameterError(f"resync_steps must be >= 1 (and < 2^32), got {int(resync_steps)}")
     g = _graph(target)
     th0 = None if theta0 is None else np.ascontiguousarray(theta0, dtype=np.float64)
     t, ph = _shoal.formation_simulate(
         g, th0, seed=seed, t_end=t_end, dt=dt, omega=omega, gamma=gamma,
         sample_interval=sample_interval, adaptive_tol=adaptive_tol, parallel=bool(parallel),
+        arithmetic=arithmetic, resync_steps=None if resync_steps is None else int(resync_steps),
     )
     return Simulation(g, t, ph)
 
@@ -316,6 +345,7 @@ def coupled_cpgs(
 
 
 __all__ = [
+    "ArithmeticName",
     "coupled_cpgs",
     "FormationLayout",
     "PhaseGraph",

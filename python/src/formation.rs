@@ -16,7 +16,8 @@ use shoal_formation::analysis::{self, MonteCarloOptions};
 use shoal_formation::channel::{self, Channel, Receiver};
 use shoal_formation::cpg::{CoupledCpgParams, simulate_coupled_cpgs};
 use shoal_formation::dynamics::{
-    DopriOptions, Integrator, Parallelism, PhaseModel, SimOptions, simulate_cancellable,
+    Arithmetic, DopriOptions, Integrator, Parallelism, PhaseModel, Precision, SimOptions,
+    simulate_cancellable_with,
 };
 use shoal_formation::formation::{Formation, NeighbourRule, Position};
 use shoal_formation::graph::Graph;
@@ -319,8 +320,11 @@ fn default_rk4_dt() -> f64 {
 /// Every setting not given keeps its default: t_end 200 s, dt and
 /// sample_interval of `SimOptions::default()` (0.01 s, 0.1 s), omega 0,
 /// gamma 1, seed 1, RK4 (Dormand-Prince when `adaptive_tol` is given).
+/// `arithmetic`: "exact" (default), or the opt-in angle-addition RK4 kernel
+/// "f64" / "f32" with `resync_steps` (>= 1, default 64; an error with
+/// "exact", as `shoal formation simulate --resync-steps`).
 #[pyfunction]
-#[pyo3(signature = (graph, theta0=None, *, seed=None, t_end=None, dt=None, omega=None, gamma=None, sample_interval=None, adaptive_tol=None, parallel=false))]
+#[pyo3(signature = (graph, theta0=None, *, seed=None, t_end=None, dt=None, omega=None, gamma=None, sample_interval=None, adaptive_tol=None, parallel=false, arithmetic="exact", resync_steps=None))]
 #[allow(clippy::too_many_arguments)]
 fn formation_simulate<'py>(
     py: Python<'py>,
@@ -334,7 +338,10 @@ fn formation_simulate<'py>(
     sample_interval: Option<f64>,
     adaptive_tol: Option<f64>,
     parallel: bool,
+    arithmetic: &str,
+    resync_steps: Option<i64>,
 ) -> PyResult<Series<'py>> {
+    let arithmetic = parse_arithmetic(arithmetic, resync_steps)?;
     let th0 = match &theta0 {
         Some(a) => phases(a)?,
         None => {
@@ -371,14 +378,51 @@ fn formation_simulate<'py>(
             Parallelism::Serial
         },
     };
-    let traj = interrupt::run(py, |cancel| simulate_cancellable(&model, &th0, &o, cancel))?
-        .map_err(err)?
-        .ok_or_else(interrupt::cancelled)?;
+    let traj = interrupt::run(py, |cancel| {
+        simulate_cancellable_with(&model, &th0, &o, arithmetic, cancel)
+    })?
+    .map_err(err)?
+    .ok_or_else(interrupt::cancelled)?;
     let (rows, n) = (traj.len(), traj.n);
     Ok((
         PyArray1::from_vec(py, traj.times),
         PyArray1::from_vec(py, traj.phases).reshape([rows, n])?,
     ))
+}
+
+/// The `Arithmetic` of `formation_simulate` from its `arithmetic` and
+/// `resync_steps` arguments, with the rules of `shoal formation simulate
+/// --arithmetic / --resync-steps`: `resync_steps` only with "f64" / "f32",
+/// in 1..=u32::MAX, default 64.
+fn parse_arithmetic(arithmetic: &str, resync_steps: Option<i64>) -> PyResult<Arithmetic> {
+    let precision = match arithmetic {
+        "exact" => None,
+        "f64" => Some(Precision::F64),
+        "f32" => Some(Precision::F32),
+        other => {
+            return Err(errors::parameter(format!(
+                "unknown arithmetic {other:?} (expected \"exact\", \"f64\" or \"f32\")"
+            )));
+        }
+    };
+    match (precision, resync_steps) {
+        (None, Some(_)) => Err(errors::parameter(
+            "resync_steps applies to arithmetic \"f64\" or \"f32\" only",
+        )),
+        (None, None) => Ok(Arithmetic::Exact),
+        (Some(precision), r) => {
+            let resync_steps = match r {
+                None => 64,
+                Some(k) => u32::try_from(k).ok().filter(|&k| k >= 1).ok_or_else(|| {
+                    errors::parameter(format!("resync_steps must be >= 1 (and < 2^32), got {k}"))
+                })?,
+            };
+            Ok(Arithmetic::AngleAddition {
+                resync_steps,
+                precision,
+            })
+        }
+    }
 }
 
 /// Initial phases uniform in [0, 2 pi) from the stream (seed, 0, run).

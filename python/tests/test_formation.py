@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any, Dict, List, Tuple
 
 import numpy as np
 import pytest
 
-from shoal import formation
+from shoal import _shoal, formation
 from shoal.errors import ParameterError
 
 FIG43 = [[2], [1], [4], [1, 3, 5], [2, 4], [7], [3, 6, 8], [4, 7, 9], [5, 8], [6, 11], [7, 10, 12], [8, 11], [10, 14], [11, 13]]
@@ -139,6 +142,90 @@ def test_errors() -> None:
     with pytest.raises(ParameterError):
         f = formation.diamond([2, 3])
         f.neighbors("diagonal")
+
+
+def cli_simulate_phases(tmp_path: Path, *args: str) -> Tuple[Dict[str, Any], np.ndarray]:
+    """``shoal formation simulate ARGS --csv-phases F --json`` through the
+    wheel's command line: (the JSON summary, the CSV rows t, theta_1..n).
+    The CSV holds Rust's shortest round-trip decimal of each f64, so
+    ``float`` recovers the bits."""
+    csv = tmp_path / "phases.csv"
+    r = subprocess.run([sys.executable, "-m", "shoal._cli", "formation", "simulate", *args,
+                        "--csv-phases", str(csv), "--json"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    rows = [[float(x) for x in line.split(",")] for line in csv.read_text().splitlines()[1:]]
+    return json.loads(r.stdout), np.array(rows)
+
+
+@pytest.mark.parametrize("arithmetic", ["f64", "f32"])
+def test_fast_arithmetic_matches_the_cli_bit_for_bit(tmp_path: Path, arithmetic: str) -> None:
+    f = formation.diamond([2, 3, 4, 3, 2])
+    summary, csv = cli_simulate_phases(
+        tmp_path, "--diamond", "2,3,4,3,2", "--seed", "7", "--dt", "0.02", "--duration", "10",
+        "--sample", "0.1", "--arithmetic", arithmetic, "--resync-steps", "16")
+    sim = formation.simulate(f, seed=7, dt=0.02, t_end=10.0, sample_interval=0.1,
+                             arithmetic=arithmetic, resync_steps=16)  # type: ignore[arg-type]
+    assert csv.shape == (sim.times.size, 15)
+    assert np.array_equal(csv[:, 0], sim.times)
+    assert np.array_equal(csv[:, 1:], sim.phases)  # bit for bit
+    assert summary["max_antiphase_error"] == sim.final_error
+    # A different resync interval is a different run (the option is used).
+    other = formation.simulate(f, seed=7, dt=0.02, t_end=10.0, sample_interval=0.1,
+                               arithmetic=arithmetic, resync_steps=3)  # type: ignore[arg-type]
+    assert not np.array_equal(other.phases, sim.phases)
+
+
+def test_fast_arithmetic_agrees_with_exact() -> None:
+    f = formation.diamond([2, 3, 4, 3, 2])
+    exact = formation.simulate(f, seed=2, t_end=5.0, dt=0.01)
+    f64 = formation.simulate(f, seed=2, t_end=5.0, dt=0.01, arithmetic="f64")
+    f32 = formation.simulate(f, seed=2, t_end=5.0, dt=0.01, arithmetic="f32", resync_steps=64)
+    d64 = float(np.max(np.abs(f64.phases - exact.phases)))
+    d32 = float(np.max(np.abs(f32.phases - exact.phases)))
+    assert d64 < 1e-9, d64
+    assert d32 < 1e-3, d32
+    assert d64 < d32  # the f32 kernel is the coarser one
+    assert np.array_equal(f64.times, exact.times)
+
+
+def test_default_arithmetic_is_the_old_call() -> None:
+    f = formation.diamond([2, 3, 4, 3, 2])
+    old = formation.simulate(f, seed=4, t_end=20.0)
+    new = formation.simulate(f, seed=4, t_end=20.0, arithmetic="exact")
+    raw_t, raw_ph = _shoal.formation_simulate(f.graph(), None, seed=4, t_end=20.0)
+    assert np.array_equal(old.phases, new.phases) and np.array_equal(old.times, new.times)
+    assert np.array_equal(raw_ph, old.phases) and np.array_equal(raw_t, old.times)
+
+
+# (settings, message, also checked on the native call: False where the
+# Python wrapper rejects the value's type before the call).
+ARITHMETIC_ERRORS: List[Tuple[Dict[str, Any], str, bool]] = [
+    (dict(arithmetic="f16"), 'unknown arithmetic "f16"', True),
+    (dict(arithmetic="EXACT"), 'unknown arithmetic "EXACT"', True),
+    (dict(arithmetic=1), "arithmetic must be", False),
+    (dict(resync_steps=16), 'resync_steps applies to arithmetic "f64" or "f32" only', True),
+    (dict(arithmetic="exact", resync_steps=1), 'resync_steps applies to arithmetic "f64" or "f32" only', True),
+    (dict(arithmetic="f64", resync_steps=0), "resync_steps must be >= 1", True),
+    (dict(arithmetic="f32", resync_steps=-3), "resync_steps must be >= 1", True),
+    (dict(arithmetic="f64", resync_steps=2**32), "resync_steps must be >= 1", True),
+    (dict(arithmetic="f64", resync_steps=2**70), "resync_steps must be >= 1", False),
+    (dict(arithmetic="f64", resync_steps=1.5), "resync_steps must be an int", False),
+    (dict(arithmetic="f64", resync_steps="8"), "resync_steps must be an int", False),
+    (dict(arithmetic="f64", resync_steps=True), "resync_steps must be an int", False),
+    (dict(arithmetic="f64", adaptive_tol=1e-9), "Dormand-Prince takes Exact", True),
+    (dict(arithmetic="f32", resync_steps=8, adaptive_tol=1e-9), "Dormand-Prince takes Exact", True),
+]
+
+
+@pytest.mark.parametrize("kwargs, message, native", ARITHMETIC_ERRORS)
+def test_arithmetic_errors(kwargs: Dict[str, Any], message: str, native: bool) -> None:
+    g = formation.diamond([2, 3]).graph()
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        formation.simulate(g, t_end=1.0, **kwargs)
+    if native:
+        with pytest.raises(ParameterError, match=re.escape(message)):
+            _shoal.formation_simulate(g, None, t_end=1.0, **kwargs)
 
 
 def test_requests_too_large_for_memory_are_errors_not_aborts() -> None:
