@@ -170,6 +170,9 @@ def test_fast_arithmetic_matches_the_cli_bit_for_bit(tmp_path: Path, arithmetic:
     assert np.array_equal(csv[:, 0], sim.times)
     assert np.array_equal(csv[:, 1:], sim.phases)  # bit for bit
     assert summary["max_antiphase_error"] == sim.final_error
+    par = formation.simulate(f, seed=7, dt=0.02, t_end=10.0, sample_interval=0.1,
+                             arithmetic=arithmetic, resync_steps=16, parallel=True)  # type: ignore[arg-type]
+    assert np.array_equal(par.phases, sim.phases)  # any thread count, the same bits
     # A different resync interval is a different run (the option is used).
     other = formation.simulate(f, seed=7, dt=0.02, t_end=10.0, sample_interval=0.1,
                                arithmetic=arithmetic, resync_steps=3)  # type: ignore[arg-type]
