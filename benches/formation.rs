@@ -9,7 +9,13 @@
 //!    the Rust integration to 1e-9 after 20 steps), and the ratio at
 //!    n ~ 10^4 (target: >= 10); at n ~ 10^4 also the opt-in angle-addition
 //!    kernels (f64 and f32, dispatched and forced AVX2) beside the NumPy
-//!    `diagonals` and `diagonals32` (float32) forms.
+//!    `diagonals` and `diagonals32` (float32) forms, NumPy's SIMD targets
+//!    printed with each; where NumPy uses AVX-512 the improved forms run
+//!    again restricted to AVX2 (`NPY_DISABLE_CPU_FEATURES`);
+//! 3. the issue-16 comparison like for like on AVX2: the forced-AVX2 Rust
+//!    kernels over the AVX2 NumPy forms, each right before its baseline, in
+//!    5 rounds (median and every round: this VM's speed drifts within
+//!    minutes).
 //!
 //! The interpreter is `$SHOAL_PYTHON`, else `.venv/bin/python`, else
 //! `python3`, whichever imports numpy and scipy; without one the table says
@@ -374,10 +380,60 @@ fn summary() {
                     Err(e) => println!("   numpy ({mode}) run failed: {e}"),
                 }
             }
+            if big {
+                like_for_like(py, &f, wide);
+            }
         }
     }
     if py.is_none() {
         println!("   numpy/scipy not found (set SHOAL_PYTHON): the numpy ratio was not measured");
+    }
+}
+
+/// Rounds of [`like_for_like`].
+const ROUNDS: usize = 5;
+
+/// The issue-16 comparison on AVX2, robust to this VM's drifting speed:
+/// [`ROUNDS`] rounds; in each, every forced-AVX2 Rust kernel is timed
+/// (0.5 s) right before its NumPy baseline (the improved form, restricted
+/// to AVX2 when `wide`, i.e. when NumPy would otherwise use AVX-512,
+/// 0.5 s), and their ratio taken; then the median and the range.
+fn like_for_like(py: &str, f: &Formation, wide: bool) {
+    let secs = 0.5;
+    let kernels: [(&str, Option<Precision>, &str); 3] = [
+        ("exact kernel AVX2", None, "diagonals"),
+        ("angle addition f64 AVX2", Some(Precision::F64), "diagonals"),
+        ("angle addition f32 AVX2", Some(Precision::F32), "diagonals32"),
+    ];
+    let mut ratios: Vec<Vec<f64>> = vec![Vec::new(); kernels.len()];
+    for _ in 0..ROUNDS {
+        for (k, (_, p, mode)) in kernels.iter().enumerate() {
+            let rust = match p {
+                None => rust_rate(f, Parallelism::Serial, Isa::X86V3, secs).1,
+                Some(p) => fast_rate(f, *p, Isa::X86V3, secs).0,
+            };
+            let base = numpy_rate(py, f, secs, mode, wide).ok().map(|r| r.cpu);
+            if let (Some(r), Some(b)) = (rust, base) {
+                ratios[k].push(r / b);
+            }
+        }
+    }
+    let numpy = if wide { "NumPy restricted to AVX2" } else { "NumPy" };
+    println!(
+        "   like for like on AVX2 (forced-AVX2 Rust / {numpy}, CPU time; {ROUNDS} rounds, each kernel right before its baseline, 0.5 s each):"
+    );
+    for ((label, _, mode), mut r) in kernels.iter().zip(ratios) {
+        if r.is_empty() {
+            println!("         {label} / numpy {mode}: not measured");
+            continue;
+        }
+        r.sort_by(f64::total_cmp);
+        let list: Vec<String> = r.iter().map(|x| format!("{x:.1}")).collect();
+        println!(
+            "         {label} / numpy {mode}: median {:.1}x (rounds, sorted: {})",
+            r[r.len() / 2],
+            list.join(", ")
+        );
     }
 }
 
