@@ -403,7 +403,11 @@ fn like_for_like(py: &str, f: &Formation, wide: bool) {
     let kernels: [(&str, Option<Precision>, &str); 3] = [
         ("exact kernel AVX2", None, "diagonals"),
         ("angle addition f64 AVX2", Some(Precision::F64), "diagonals"),
-        ("angle addition f32 AVX2", Some(Precision::F32), "diagonals32"),
+        (
+            "angle addition f32 AVX2",
+            Some(Precision::F32),
+            "diagonals32",
+        ),
     ];
     let mut ratios: Vec<Vec<f64>> = vec![Vec::new(); kernels.len()];
     for _ in 0..ROUNDS {
@@ -418,7 +422,11 @@ fn like_for_like(py: &str, f: &Formation, wide: bool) {
             }
         }
     }
-    let numpy = if wide { "NumPy restricted to AVX2" } else { "NumPy" };
+    let numpy = if wide {
+        "NumPy restricted to AVX2"
+    } else {
+        "NumPy"
+    };
     println!(
         "   like for like on AVX2 (forced-AVX2 Rust / {numpy}, CPU time; {ROUNDS} rounds, each kernel right before its baseline, 0.5 s each):"
     );
