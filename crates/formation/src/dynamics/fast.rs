@@ -670,7 +670,7 @@ impl<T: Real, const S: usize> FastChunk<'_, T, S> {
         let own_c = &cos[i0..i0 + m];
         let bs = &bsin[i0..i0 + m];
         let bc = &bcos[i0..i0 + m];
-        // In range: the region's rows hold these indices (< n).
+        // In range: every read i + d[k] of a masked region is a node.
         let at = |k: usize| (i0 as i64 + i64::from(d[k])) as usize;
         let ns: [&[T]; K] = core::array::from_fn(|k| &sin[at(k)..at(k) + m]);
         let nc: [&[T]; K] = core::array::from_fn(|k| &cos[at(k)..at(k) + m]);

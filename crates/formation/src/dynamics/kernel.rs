@@ -620,7 +620,7 @@ impl<const S: usize> Rk4Chunk<'_, S> {
         let i0 = self.base + from;
         let own_s = &sin[i0..i0 + m];
         let own_c = &cos[i0..i0 + m];
-        // In range: the region's rows hold these indices (< n).
+        // In range: every read i + d[k] of a masked region is a node.
         let at = |k: usize| (i0 as i64 + i64::from(d[k])) as usize;
         let ns: [&[f64]; K] = core::array::from_fn(|k| &sin[at(k)..at(k) + m]);
         let nc: [&[f64]; K] = core::array::from_fn(|k| &cos[at(k)..at(k) + m]);

@@ -57,7 +57,7 @@ pub struct PhaseModel {
     law: PhaseLaw,
     /// The neighbour gather plan of the padded rows (empty without them).
     plan: GatherPlan,
-    /// The fast kernel's masked regions (empty for rows wider than 4).
+    /// The RK4 kernels' masked regions (empty for rows wider than 4).
     masked: MaskedPlan,
 }
 
@@ -540,8 +540,8 @@ mod tests {
         }
     }
 
-    /// The fused RK4 stages (regions of one read pattern, short and long
-    /// irregular runs, nodes without neighbours) against the plain step,
+    /// The fused RK4 stages (masked regions: full and masked runs, nodes
+    /// without neighbours, a -0.0 phase) against the plain step,
     /// bit for bit, also with steps so long that the sine/cosine falls
     /// back to libm.
     #[test]
