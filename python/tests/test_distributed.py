@@ -197,13 +197,18 @@ def test_a_worker_killed_mid_sweep_changes_nothing(
     killed: Dict[str, Any] = {}
 
     def kill_when_started() -> None:
+        # Kill w3 once the sweep is under way (6 units stored) and the
+        # scheduler has given w3 a unit: between two of its units w3 can
+        # hold none for a moment, and a kill then would lose nothing.
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline:
             if len(list(store.rglob("*.parquet"))) >= 6:
-                killed["processing"] = len(client.processing().get(addr, ()))
-                victim.send_signal(signal.SIGKILL)
-                killed["at"] = len(list(store.rglob("*.parquet")))
-                return
+                processing = len(client.processing().get(addr, ()))
+                if processing >= 1:
+                    killed["processing"] = processing
+                    victim.send_signal(signal.SIGKILL)
+                    killed["at"] = len(list(store.rglob("*.parquet")))
+                    return
             time.sleep(0.01)
 
     t = threading.Thread(target=kill_when_started)
@@ -213,8 +218,7 @@ def test_a_worker_killed_mid_sweep_changes_nothing(
                             progress=False, on_report=reports.append)
     t.join()
     victim.wait()
-    assert "at" in killed, "the worker was not killed during the sweep"
-    assert killed["processing"] >= 1, "the killed worker had no unit to lose"
+    assert "at" in killed, "the worker was not killed while holding a unit during the sweep"
     assert killed["at"] < 12 * 15, "the sweep had already finished"
     assert reports[-1].computed == 12 * 15
     _same(_no_timing(dict(got)), _no_timing(in_process_sweep))
